@@ -5,8 +5,9 @@
 Measured side by side in one process, repetitions interleaved (A B A B ...), medians
 quoted, so that a machine shared with other work slows both sides of a ratio alike:
 
-1. fcomp's kernel: ns per RK4 step and ms per simulated second, Coulomb and LuGre, against
-   the first committed kernel (bench/baseline_kernel.py) on the same packed parameters.
+1. fcomp's kernel: ns per RK4 step and ms per simulated second, Coulomb and LuGre, and
+   whether it still reproduces the committed golden logs (tests/golden/kernel_logs.npz)
+   bit for bit. bench/kernel_ab.py compares two checkouts (before/after a change).
 2. The same loop in plain Python and with NumPy vectors (bench/pure_python.py), run on a
    short horizon and scaled per step; checked to give fcomp's x(t).
 3. python-control: the loop as control.nlsys with Pade delays (bench/pycontrol.py),
@@ -29,7 +30,6 @@ process waited for a core.
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import os
 import platform
@@ -51,8 +51,9 @@ for p in (str(ROOT), str(BENCH)):
 
 from fcomp.params import make_params  # noqa: E402
 
-S = importlib.import_module("fcomp.simulate")
-K = S.K
+from fcomp import kernel as K  # noqa: E402
+from fcomp import simulate  # noqa: E402
+from fcomp.packing import NLOG, initial_state, log_rows, pack  # noqa: E402
 
 
 def med(xs):
@@ -63,16 +64,27 @@ def kernel_call(kernel, overrides):
     """A closure running ``kernel`` on the packed parameters of ``overrides``:
     returns (wall s, cpu s, log)."""
     p = make_params(overrides)
-    P, I, y0 = S.pack(p)
-    nrows = int(I[K.I_NSTEPS]) // int(I[K.I_LOG_EVERY]) + 1
+    kp, y0 = pack(p), initial_state(p)
 
     def run():
-        log = np.empty((nrows, K.NLOG))
+        log = np.empty((log_rows(kp), NLOG))
         c0, w0 = time.thread_time(), time.perf_counter()
-        kernel(P, I, y0, log)
+        kernel(kp, y0, log)
         return time.perf_counter() - w0, time.thread_time() - c0, log
 
-    return run, int(I[K.I_NSTEPS])
+    return run, kp.n_steps
+
+
+def golden_identical() -> bool:
+    """Every committed golden log reproduced bit for bit (as tests/test_golden.py checks)."""
+    gold = np.load(ROOT / "tests" / "golden" / "kernel_logs.npz")
+    columns = json.loads(str(gold["columns"]))
+    for name, over in json.loads(str(gold["configs"])).items():
+        r = simulate(over)
+        log = np.column_stack([r.data[c] for c in columns])
+        if log.shape != gold[name].shape or not np.array_equal(log, gold[name], equal_nan=True):
+            return False
+    return True
 
 
 def interleaved(fns, reps):
@@ -91,18 +103,13 @@ def interleaved(fns, reps):
 # --- 1. the kernel --------------------------------------------------------------------
 
 def bench_kernel(reps, horizon):
-    import baseline_kernel
-
     rows = []
     for fr in ("coulomb", "lugre"):
         ov = {"friction.model": fr, "solver.step": 1e-5, "solver.horizon": horizon}
         new, n = kernel_call(K.simulate_kernel, ov)
-        old, _ = kernel_call(baseline_kernel.simulate_kernel, ov)
-        same = np.array_equal(new()[2], old()[2])
-        res = interleaved({"fcomp": new, "baseline": old}, reps)
-        row = {"friction": fr, "steps": n, "bit_identical": bool(same)}
-        for name, r in res.items():
-            row[name] = {k: med(v) / n * 1e9 for k, v in r.items()}  # ns per step
+        res = interleaved({"fcomp": new}, reps)
+        row = {"friction": fr, "steps": n}
+        row["fcomp"] = {k: med(v) / n * 1e9 for k, v in res["fcomp"].items()}  # ns per step
         rows.append(row)
     # the exponential bristle method, per step, and per simulated second at the steps the
     # convergence study found sufficient
@@ -111,7 +118,7 @@ def bench_kernel(reps, horizon):
     expf, n = kernel_call(K.simulate_kernel, ov)
     res = interleaved({"exp": expf}, reps)
     exp_ns = {k: med(v) / n * 1e9 for k, v in res["exp"].items()}
-    return rows, exp_ns
+    return rows, exp_ns, golden_identical()
 
 
 # --- 2. pure Python / NumPy -------------------------------------------------------------
@@ -124,7 +131,7 @@ def bench_pure(reps, quick):
         ov = {"friction.model": fr, "solver.step": 1e-5, "solver.horizon": 0.05,
               "solver.log_interval": 1e-5}
         p = make_params(ov)
-        ref = S.simulate(p)
+        ref = simulate(p)
         n_py, n_np = (1000, 500) if quick else (5000, 2000)
         # same model: x(t) of both drivers against fcomp's log
         _, x_py = pp.run_python(p, n_py)
@@ -167,7 +174,7 @@ def bench_pycontrol(reps, quick):
     rows = []
     for fr, horizon, method in cases:
         base = {"friction.model": fr, "solver.horizon": horizon}
-        ref = S.simulate({**base, "solver.step": 2e-6})
+        ref = simulate({**base, "solver.step": 2e-6})
         p = make_params(base)
         t_eval = ref.t
 
@@ -189,7 +196,7 @@ def bench_pycontrol(reps, quick):
         for name, ov in fcomp_cases.items():
             run, _ = kernel_call(K.simulate_kernel, ov)
             fns[name] = run
-            r = S.simulate(ov)
+            r = simulate(ov)
             errs[name] = float(np.max(np.abs(r["x"] - ref["x"])))
             errs2[name] = float(np.max(np.abs(r["x"][:n2] - ref["x"][:n2])))
         res = interleaved(fns, max(2, reps // 2))
@@ -286,16 +293,16 @@ def render(res) -> str:
          "waiting for a core).", ""]
     L += ["## 1. The kernel", "",
           "Default parameters (Table 1, pade1 predictor, T_d = 0.1 s), h = 1e-5 s, "
-          f"{res['kernel'][0]['steps']:,} steps per run, {res['reps']} runs each. "
-          "*baseline* is the kernel as first committed (bench/baseline_kernel.py).", "",
-          "| friction | fcomp ns/step (wall / CPU) | baseline ns/step (wall / CPU) | "
-          "speed-up (CPU) | ms per simulated s at h = 1e-5 (CPU) | logs bit-identical |",
-          "|---|---|---|---|---|---|"]
+          f"{res['kernel'][0]['steps']:,} steps per run, {res['reps']} runs each. The "
+          "committed golden logs (tests/golden/kernel_logs.npz, eight runs that use every "
+          "registered model choice) are reproduced bit for bit: "
+          f"{'yes' if res.get('golden_identical') else 'NO'}.", "",
+          "| friction | fcomp ns/step (wall / CPU) | ms per simulated s at h = 1e-5 (CPU) |",
+          "|---|---|---|"]
     for r in res["kernel"]:
-        f, b = r["fcomp"], r["baseline"]
-        L.append(f"| {r['friction']} | {f['wall']:.0f} / {f['cpu']:.0f} | {b['wall']:.0f} / "
-                 f"{b['cpu']:.0f} | {b['cpu'] / f['cpu']:.2f}x | {f['cpu'] * 1e5 / 1e6:.1f} |"
-                 f" {'yes' if r['bit_identical'] else 'NO'} |")
+        f = r["fcomp"]
+        L.append(f"| {r['friction']} | {f['wall']:.0f} / {f['cpu']:.0f} | "
+                 f"{f['cpu'] * 1e5 / 1e6:.1f} |")
     e = res["kernel_exp"]
     lug = next(r for r in res["kernel"] if r["friction"] == "lugre")["fcomp"]["cpu"]
     L += ["", f"`rk4_lugre_exp` costs {e['cpu']:.0f} ns per step (CPU; plain rk4 "
@@ -483,14 +490,14 @@ SCALING_NOTES = """
 
 NOTES = """
 - What made the kernel faster (fcomp/kernel.py, fcomp/blocks/delay.py, friction.py): the
-  parameters are unpacked once into a named tuple of scalars; the 17-state vector and the
+  parameters arrive as one named tuple of scalars (fcomp/packing.py); the 17-state vector and the
   four RK4 slopes are tuples (registers), not arrays written and re-read through memory;
   the four delay lines share one (slot, signal) ring buffer whose slots are found without
   integer division; stage 3 reuses stage 2's delayed samples (same instant); the log is
   decimated by a counter instead of `%`; and the Stribeck exp(-(v/v_s)^2) is skipped where
   it is exactly 0.0 (|v| > 27 v_s), which avoids glibc's slow underflow path. No fastmath,
-  no reassociation: the logs are bit-identical to the baseline kernel's (column "logs
-  bit-identical"; tests/test_core.py unchanged).
+  no reassociation: the logs are bit-identical to those of the first, array-based kernel
+  (whose logs are now the committed golden logs of tests/test_golden.py).
 - What is left per LuGre step is mostly libm: 4 x (exp + log1p + tanh) for the lncosh
   observer and 4 x exp for the Stribeck curve, partly on the step's critical path.
   Measured but not adopted: computing tanh and ln cosh from one expm1 (not faster here,
@@ -504,7 +511,7 @@ NOTES = """
   (v0 + v1)/2 for the step; it missed the settling time by 0.015-0.08 s at 2.5e-4 and
   1e-3 s on two configurations and its x error over the first 2 s was 5-40x larger. Now v
   is held at the interval's mean velocity, (x(t + tau) - x(t))/tau, which RK4 already has
-  (fcomp/kernel.py, bristle_at). Plain "rk4" is untouched.
+  (fcomp/blocks/friction.py, lugre_bristle_exact). Plain "rk4" is untouched.
 - Absolute numbers move with the machine and its load. On the AMD EPYC machine of the
   first sessions fcomp's LuGre step took 255-370 ns (CPU) over several runs, the
   baseline's 650-1020 ns (ratio 2.4-3x), and the target of 250 ns per LuGre step was
@@ -532,7 +539,8 @@ def main(argv=None):
     res = {"machine": machine(), "reps": args.reps,
            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())}
     print("kernel ...", flush=True)
-    res["kernel"], res["kernel_exp"] = bench_kernel(args.reps, 2.0 if args.quick else 10.0)
+    res["kernel"], res["kernel_exp"], res["golden_identical"] = bench_kernel(
+        args.reps, 2.0 if args.quick else 10.0)
     print("pure python ...", flush=True)
     res["pure"] = bench_pure(args.reps, args.quick)
     if not args.no_pycontrol:

@@ -182,7 +182,7 @@ def _check_layout(spec: ConfigFile, where: str) -> None:
         if name not in valid:
             raise ParameterError(f"{where}: table: unknown parameter '{name}'{nearest(name, valid)}")
     if spec.plot is not None:
-        from fcomp.kernel import LOG_COLUMNS
+        from fcomp.packing import LOG_COLUMNS
 
         allowed = [*LOG_COLUMNS, "r-x"]
         for panel in spec.plot.panels:

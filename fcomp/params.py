@@ -16,7 +16,12 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from fcomp.errors import ParameterError, format_validation_error
-from fcomp.registry import MAX_PREDICTOR_ORDER
+from fcomp.registry import CHOICES, MAX_PREDICTOR_ORDER
+
+
+def _names(dotted: str):
+    """The Literal type of a model choice: the keys of its registry (fcomp.registry)."""
+    return Literal[tuple(CHOICES[dotted])]
 
 #: Memory guards: the decimated log and the delay-line buffers are allocated up front.
 MAX_LOG_ROWS = 2e7  # 2e7 rows x 13 columns x 8 bytes = 2 GB
@@ -38,7 +43,7 @@ class Friction(BaseModel):
     """Friction acting on the mass: Coulomb (eq. 2), LuGre (eqs. 68-70) and variants."""
 
     model_config = _STRICT
-    model: Literal["none", "coulomb", "coulomb_viscous", "lugre", "stick_slip"] = "coulomb"
+    model: _names("friction.model") = "coulomb"
     Fc: float = Field(4.0, ge=0, allow_inf_nan=False, description="Coulomb level [N]")
     Fs: float = Field(4.7, ge=0, allow_inf_nan=False, description="stick (break-away) level [N]")
     Fv: float = Field(0.4, ge=0, allow_inf_nan=False, description="viscous coefficient [Ns/m]")
@@ -59,7 +64,7 @@ class Controller(BaseModel):
     """Smith-predictor velocity and position loops, eqs. (55)-(66)."""
 
     model_config = _STRICT
-    form: Literal["step", "ramp"] = "step"
+    form: _names("controller.form") = "step"
     Kp: float = Field(5.0, gt=0, allow_inf_nan=False, description="position pole (Table 1)")
     Kv: float = Field(15.0, gt=0, allow_inf_nan=False, description="velocity pole (Table 1)")
     assumed_delay: float | None = Field(
@@ -74,7 +79,7 @@ class Reference(BaseModel):
     """The reference r(t) and the reference filter H_p(s) = 1/(1 + s/w_pc), eq. (67)."""
 
     model_config = _STRICT
-    kind: Literal["step", "square", "triangle", "sine", "ramp"] = "step"
+    kind: _names("reference.kind") = "step"
     amplitude: float = Field(1.0, allow_inf_nan=False, description="[m], ramp: slope [m/s]")
     start: float = Field(0.0, ge=0, allow_inf_nan=False, description="step/ramp start [s]")
     period: float = Field(10.0, gt=0, allow_inf_nan=False, description="square/triangle [s]")
@@ -87,7 +92,7 @@ class Observer(BaseModel):
     """The friction observer of eqs. (32)-(33) and the compensation u_c + M*a_hat*sgn(v_hat)."""
 
     model_config = _STRICT
-    g: Literal["lncosh", "power", "quadratic", "abs"] = "lncosh"
+    g: _names("observer.g") = "lncosh"
     k: float = Field(1.0, ge=0, allow_inf_nan=False, description="observer gain")
     alpha: float = Field(1.0, gt=0, allow_inf_nan=False, description="lncosh slope")
     mu: float = Field(2.0, gt=0, allow_inf_nan=False, description="power exponent")
@@ -103,9 +108,7 @@ class Predictor(BaseModel):
     """The velocity predictor of Figure 3 with derivatives through L(s) = sN/(s+N), eq. (26)."""
 
     model_config = _STRICT
-    name: Literal[
-        "exact", "none", "euler", "pade1", "heun", "pade2", "pade2_eq28", "general"
-    ] = "pade1"
+    name: _names("predictor.name") = "pade1"
     N: float = Field(100.0, gt=0, allow_inf_nan=False, description="derivative filter [rad/s]")
     coeffs: tuple[float, ...] = Field(
         (), strict=False, description="general: c_1..c_n multiplying L(s)^j (already including T_d^j)"
@@ -129,7 +132,7 @@ class Measurement(BaseModel):
 
     model_config = _STRICT
     delay: float = Field(0.1, ge=0, allow_inf_nan=False, description="T_d [s] (Table 1)")
-    interp: Literal["linear", "hermite"] = "linear"
+    interp: _names("measurement.interp") = "linear"
     noise_x: float = Field(0.0, ge=0, allow_inf_nan=False, description="std of x_o noise [m]")
     noise_v: float = Field(0.0, ge=0, allow_inf_nan=False, description="std of v_o noise [m/s]")
     quant_x: float = Field(0.0, ge=0, allow_inf_nan=False, description="encoder step [m]")
@@ -141,7 +144,7 @@ class Solver(BaseModel):
     """Fixed-step integration (the paper's ode4) and logging."""
 
     model_config = _STRICT
-    method: Literal["rk4", "rk4_lugre_exp"] = "rk4"
+    method: _names("solver.method") = "rk4"
     step: float = Field(1e-4, gt=0, allow_inf_nan=False, description="h [s]")
     horizon: float = Field(40.0, gt=0, allow_inf_nan=False, description="simulated time [s]")
     log_interval: float = Field(1e-3, gt=0, allow_inf_nan=False, description="[s]")
@@ -228,9 +231,22 @@ class SimParams(BaseModel):
         return self.measurement.delay if d is None else d
 
 
+#: Relative tolerance under which a ratio of two durations counts as a whole number: it
+#: absorbs the rounding of decimal inputs (0.3 / 1e-4 = 2999.9999999999995 in binary).
+WHOLE_TOL = 1e-9
+
+
+def steps(seconds: float, h: float) -> float:
+    """seconds/h in steps of h, snapped to the nearest integer when it is one up to
+    rounding (WHOLE_TOL); fractional otherwise (a delay need not be whole steps)."""
+    q = seconds / h
+    r = round(q)
+    return float(r) if abs(q - r) <= WHOLE_TOL * max(1.0, q) else q
+
+
 def _is_multiple(a: float, b: float) -> bool:
-    q = a / b
-    return abs(q - round(q)) <= 1e-9 * max(1.0, q) and round(q) >= 1
+    q = steps(a, b)
+    return q.is_integer() and q >= 1
 
 
 def make_params(overrides: dict[str, Any] | None = None, *, source: str = "parameters") -> SimParams:

@@ -1,9 +1,11 @@
 """Name registries: the strings a config uses, mapped to the integer codes the kernel reads.
 
-Every model choice of the paper (friction model, observer function g, velocity predictor,
-reference signal, controller form, step method) is a key here. The kernel never sees a
-string; it branches on these codes. Adding a variant means adding a key here and a branch
-in the block that implements it.
+This module is the only source of the model choices of the paper (friction model, observer
+function g, velocity predictor, reference signal, controller form, step method, delay
+interpolation): fcomp.params builds its ``Literal`` types from these keys and the blocks take
+their codes from these values (tests/test_registry.py checks both). The kernel never sees a
+string; it branches on the codes. Adding a variant means adding a key here, a branch in the
+block that implements it, and its parameters, if it has new ones, in fcomp.params.
 """
 
 from __future__ import annotations
@@ -26,8 +28,8 @@ G_FUNCTION = {
 }
 
 #: Velocity predictors producing v_hat from the delayed measurement v_o (Figure 3).
-#: Codes >= 2 are all the general n-th order structure v_hat = v_o + sum c_j L^j v_o,
-#: except ``heun`` which is wired literally as eqs. (24)-(25).
+#: All but exact, none and heun are the general n-th order structure
+#: v_hat = v_o + sum c_j L^j v_o; ``heun`` is wired literally as eqs. (24)-(25).
 PREDICTOR = {
     "exact": 0,  # oracle: v_hat = v (the "exactly known v(t)" rows)
     "none": 1,  # v_hat = v_o (the "without prediction" rows)
@@ -68,8 +70,32 @@ DELAY_INTERP = {
     "hermite": 1,  # cubic Hermite with the stored derivatives: keeps RK4's 4th order
 }
 
+#: Every registry, by the dotted parameter whose value names one of its keys.
+CHOICES = {
+    "friction.model": FRICTION,
+    "observer.g": G_FUNCTION,
+    "predictor.name": PREDICTOR,
+    "reference.kind": REFERENCE,
+    "controller.form": CONTROLLER,
+    "solver.method": METHOD,
+    "measurement.interp": DELAY_INTERP,
+}
+
 #: Maximum order of the general predictor (number of cascaded L(s) filters).
 MAX_PREDICTOR_ORDER = 4
 
-#: Status codes returned by the kernel.
-STATUS = {0: "ok", 1: "diverged"}
+#: How a run ended, as the kernel returns it.
+STATUS = {"ok": 0, "diverged": 1}
+STATUS_NAMES = {code: name for name, code in STATUS.items()}
+
+#: The step-response metrics of a run (fcomp.metrics computes them), by column name.
+METRIC_NAMES = (
+    "rise_time",
+    "settling_time",
+    "steady_state",
+    "overshoot",
+    "peak",
+    "peak_time",
+    "iae",
+    "final_abs_e",
+)

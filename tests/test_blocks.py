@@ -1,5 +1,11 @@
 """The blocks of Figure 1 one at a time, against answers known independently of fcomp.
 
+Each block's tests are parametrized over its registry (fcomp.registry) and look its
+expected behaviour up in an oracle table written here from the paper's equations; a new
+registered variant without an oracle fails test_every_registered_variant_has_an_oracle.
+The functions tested are the ones the kernel runs (the dispatchers take the kernel's
+parameter tuple, built here with fcomp.packing.pack).
+
 Predictors: the filter states are integrated here (scipy solve_ivp on the blocks' plain-Python
 ``py_func``) for v_o = sin(w t), and the output after the transient is compared with the
 steady-state response of the transfer function written below from the paper's formulas
@@ -16,9 +22,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import integrate, signal
 
-from fcomp import simulate
+from fcomp import make_params, simulate
 from fcomp.blocks import delay, friction, observer, predictor, reference
-from fcomp.registry import G_FUNCTION, REFERENCE
+from fcomp.packing import pack
+from fcomp.registry import DELAY_INTERP, FRICTION, G_FUNCTION, PREDICTOR, REFERENCE
 
 # --------------------------------------------------------------------------------------
 # Velocity predictors
@@ -111,7 +118,10 @@ def predictor_output(name: str, Td: float, N: float, w: float, t_eval: np.ndarra
     return np.array([out(t, y)[0] for t, y in zip(sol.t, sol.y.T)])
 
 
-PREDICTORS = ["euler", "pade1", "heun", "pade2", "pade2_eq28", "general"]
+NO_FRICTION = {"friction.model": "none", "observer.compensation": False}
+
+#: Every registered predictor with a transfer function (exact and none are tested apart).
+PREDICTORS = [name for name in PREDICTOR if name not in ("exact", "none")]
 
 
 @pytest.mark.parametrize("name", PREDICTORS)
@@ -153,15 +163,18 @@ def test_prediction_error_within_taylor_bound_for_a_fast_filter(name, bound):
     assert np.max(np.abs(v_hat - np.sin(w * (t + Td)))) < bound(Td, w)
 
 
-def test_second_order_predictors_beat_first_order_at_low_frequency():
-    """Tables 2-3 discussion: Heun and 2nd-order Pade nearly identical (their H are equal)."""
-    Td, N = 0.1, 100.0
-    s = 1j * np.array([0.5, 1.0, 2.0, 5.0])
-    adv = np.exp(s * Td)
-    assert np.allclose(H_paper("heun", Td, N, s), H_paper("pade2", Td, N, s), rtol=1e-14)
-    e1 = np.abs(H_paper("euler", Td, N, s) - adv)
-    e2 = np.abs(H_paper("pade2", Td, N, s) - adv)
-    assert np.all(e2 < e1)
+def test_second_order_predictors_beat_first_order_in_the_closed_loop():
+    """Tables 2-3 discussion: Heun and the 2nd-order inverse give nearly the same prediction
+    (their transfer functions are equal, so in the kernel they differ by rounding only), and
+    both predict a slow motion better than Euler."""
+    base = {**NO_FRICTION, "reference.kind": "sine", "reference.frequency": 0.3,
+            "measurement.delay": 0.1, "solver.horizon": 6.0}
+    runs = {name: simulate({**base, "predictor.name": name}) for name in ("euler", "heun", "pade2")}
+    late = runs["euler"].t > 2.0  # after the filters' and the loop's transients
+    scale = np.max(np.abs(runs["euler"]["v"]))
+    assert np.max(np.abs(runs["heun"]["v_hat"] - runs["pade2"]["v_hat"])) < 1e-9 * scale
+    err = {name: np.max(np.abs(r["e_v"][late])) for name, r in runs.items()}
+    assert err["pade2"] < 0.5 * err["euler"], err
 
 
 def test_fcomp_transfer_function_helper_matches_paper():
@@ -170,9 +183,6 @@ def test_fcomp_transfer_function_helper_matches_paper():
         co = tuple(paper_coeffs(name, 0.2)) if name == "general" else ()
         got = predictor.transfer_function(name, 0.2, 30.0, s, co)
         assert np.allclose(got, H_paper(name, 0.2, 30.0, s), rtol=1e-12), name
-
-
-NO_FRICTION = {"friction.model": "none", "observer.compensation": False}
 
 
 @pytest.mark.parametrize("name", PREDICTORS)
@@ -279,6 +289,52 @@ def test_stribeck_curve_eq70():
     assert friction.lugre_steady_force(-0.5, FC, FS, VS, 0.4) == pytest.approx(-FC - 0.2)
 
 
+def _friction_oracle(name, v, u, z, Fc, Fs, Fv, v_s, sigma0, sigma1, band):
+    """(F, dz_d/dt) of each friction model, written from the paper's equations."""
+    sgn = float(np.sign(v))
+    if name == "none":
+        return 0.0, 0.0
+    if name == "coulomb":  # eq. (2): Fc sgn(v), sgn(0) = 0
+        return Fc * sgn, 0.0
+    if name == "coulomb_viscous":  # Fc sgn(v) + Fv v
+        return Fc * sgn + Fv * v, 0.0
+    if name == "lugre":  # eqs. (68)-(70)
+        hv = Fc + (Fs - Fc) * math.exp(-((v / v_s) ** 2))
+        zdot = v - sigma0 * abs(v) / hv * z
+        return sigma0 * z + sigma1 * zdot + Fv * v, zdot
+    if name == "stick_slip":  # Karnopp: inside the band, balance u up to Fs
+        return (min(max(u, -Fs), Fs) if abs(v) < band else Fc * sgn), 0.0
+    raise KeyError(name)
+
+
+@pytest.mark.parametrize("name", list(FRICTION))
+@pytest.mark.parametrize("v, u, z", [(0.0, 2.0, 0.0), (5e-5, -4.6, 1e-6), (0.0, 10.0, -3e-5),
+                                     (2e-3, 2.0, 3e-5), (-0.3, 10.0, -4e-5)])
+def test_friction_force_of_every_model_is_its_equation(name, v, u, z):
+    over = {"friction.model": name, "friction.fc_ramp": 0.5, "friction.fc_step": 1.0,
+            "friction.fc_step_time": 0.5}
+    p = pack(make_params(over))
+    for t in (0.2, 0.7):  # Fc(t) = 4 + 0.5 t, plus 1 after 0.5 s
+        Fc = 4.0 + 0.5 * t + (1.0 if t >= 0.5 else 0.0)
+        F, zdot = friction.friction_force(p, t, v, u, z)
+        exp_F, exp_zdot = _friction_oracle(name, v, u, z, Fc, 4.7, 0.4, 1e-3, 1e5,
+                                           math.sqrt(1e5), 1e-4)
+        assert F == pytest.approx(exp_F, rel=1e-12, abs=1e-12)
+        assert zdot == pytest.approx(exp_zdot, rel=1e-12, abs=1e-15)
+
+
+def test_lugre_exact_bristle_step_solves_eq68_at_held_velocity():
+    """z(tau) of eq. (68) with v held: the exponential solution, against solve_ivp."""
+    p = pack(make_params({"friction.model": "lugre"}))
+    for v, z0, tau in ((2e-3, 0.0, 1e-3), (-0.1, 3e-5, 5e-4), (1e-5, -2e-5, 2e-3)):
+        got = friction.lugre_bristle_exact(p, z0, v, tau, 4.0)
+        sol = integrate.solve_ivp(
+            lambda t, z: [friction.lugre_zdot.py_func(v, z[0], 4.0, 4.7, 1e-3, 1e5)],
+            (0, tau), [z0], method="Radau", rtol=1e-11, atol=1e-15)
+        assert got == pytest.approx(sol.y[0, -1], rel=1e-7, abs=1e-13)
+    assert friction.lugre_bristle_exact(p, 1e-6, 0.0, 1e-3, 4.0) == 1e-6  # at rest: z holds
+
+
 def test_sgn_and_coulomb_at_zero():
     assert friction.sgn(0.0) == 0.0  # Simulink's Coulomb and Viscous Friction block
     assert friction.sgn(1e-300) == 1.0 and friction.sgn(-1e-300) == -1.0
@@ -304,24 +360,42 @@ def test_karnopp_stick_and_slip(v, u, expected):
 # --------------------------------------------------------------------------------------
 
 
-def ref(kind, t, amplitude=2.0, start=0.5, period=4.0, frequency=0.25):
-    return reference.reference(REFERENCE[kind], t, amplitude, start, period, frequency)
+def _reference_oracle(kind, t, A=2.0, start=0.5, P=4.0, f=0.25):
+    """r(t) of each reference kind, from its definition."""
+    if kind == "step":
+        return A if t >= start else 0.0
+    if kind == "square":  # +A on the first half period, -A on the second
+        return A if (t % P) < P / 2 else -A
+    if kind == "triangle":  # 0 at t = 0, rising with slope 4A/P, peaks +-A at P/4, 3P/4
+        ph = (t / P) % 1.0
+        if ph <= 0.25:
+            return 4 * A * ph
+        return 2 * A - 4 * A * ph if ph <= 0.75 else 4 * A * ph - 4 * A
+    if kind == "sine":
+        return A * math.sin(2 * math.pi * f * t)
+    if kind == "ramp":  # slope A from the start instant
+        return A * (t - start) if t >= start else 0.0
+    raise KeyError(kind)
 
 
-def test_reference_waveforms_at_known_instants():
-    assert ref("step", 0.49) == 0.0 and ref("step", 0.5) == 2.0 and ref("step", 9.0) == 2.0
-    # square wave: +A on the first half period, -A on the second
-    assert [ref("square", t) for t in (0.0, 1.0, 1.99, 2.0, 3.5, 4.0, 5.0)] == \
-        [2.0, 2.0, 2.0, -2.0, -2.0, 2.0, 2.0]
-    # triangle: 0 at t = 0 rising with slope 4A/P, peaks +-A at P/4 and 3P/4
-    tri = {0.0: 0.0, 0.5: 1.0, 1.0: 2.0, 2.0: 0.0, 3.0: -2.0, 3.5: -1.0, 4.0: 0.0, 5.0: 2.0}
-    for t, val in tri.items():
-        assert ref("triangle", t) == pytest.approx(val, abs=1e-12), t
-    # sine: A sin(2 pi f t)
-    for t in (0.0, 1.0, 2.0, 0.3):
-        assert ref("sine", t) == pytest.approx(2.0 * math.sin(2 * math.pi * 0.25 * t), abs=1e-12)
-    # ramp: slope A from the start instant
-    assert ref("ramp", 0.2) == 0.0 and ref("ramp", 1.5) == pytest.approx(2.0)
+@pytest.mark.parametrize("kind", list(REFERENCE))
+def test_reference_waveforms_at_known_instants(kind):
+    for t in (0.0, 0.3, 0.49, 0.5, 1.0, 1.99, 2.0, 2.7, 3.0, 3.5, 4.0, 5.0, 9.3):
+        got = reference.reference(REFERENCE[kind], t, 2.0, 0.5, 4.0, 0.25)
+        assert got == pytest.approx(_reference_oracle(kind, t), abs=1e-12), (kind, t)
+
+
+@pytest.mark.parametrize("kind", list(REFERENCE))
+def test_step_like_references_are_held_over_a_steps_stages(kind):
+    """The kernel reads r through reference_signal: steps and square waves at the major
+    step (Simulink's Step block in a fixed-step run), every other kind at the stage time."""
+    p = pack(make_params({"reference.kind": kind, "reference.amplitude": 2.0,
+                          "reference.start": 0.5, "reference.period": 4.0,
+                          "reference.frequency": 0.25}))
+    t_major, t_stage = 0.4995, 0.5005
+    held = kind in ("step", "square")
+    expected = _reference_oracle(kind, t_major if held else t_stage)
+    assert reference.reference_signal(p, t_stage, t_major) == pytest.approx(expected, abs=1e-12)
 
 
 def test_reference_filter_is_first_order_eq67():
@@ -339,56 +413,57 @@ def test_reference_filter_is_first_order_eq67():
 # --------------------------------------------------------------------------------------
 
 
-def _ring(f, df, n_samples, size, h):
-    buf = np.zeros((2, size))
-    dbuf = np.zeros((2, size))
-    for i in range(n_samples):
-        buf[1, i % size] = f(i * h)
-        dbuf[1, i % size] = df(i * h)
-    return buf, dbuf
+#: Per interpolation: a function class on which it is exact, and one on which it is not,
+#: with that one's interpolation error bound: h^2/8 max|f''| for linear, h^4/384 max|f^(4)|
+#: for cubic Hermite.
+DELAY_ORACLES = {
+    "linear": ((lambda t: 0.3 - 2.0 * t, lambda t: -2.0),
+               (lambda t: t**2, lambda t: 2 * t), lambda h: h**2 / 8 * 2),
+    "hermite": ((lambda t: 1.0 - t + 0.5 * t**2 - 3.0 * t**3, lambda t: -1 + t - 9.0 * t**2),
+                (lambda t: t**4, lambda t: 4 * t**3), lambda h: h**4 / 384 * 24),
+}
 
 
-@pytest.mark.parametrize("interp, f, df", [
-    (delay.LINEAR, lambda t: 0.3 - 2.0 * t, lambda t: -2.0),
-    (delay.HERMITE, lambda t: 1.0 - t + 0.5 * t**2 - 3.0 * t**3, lambda t: -1 + t - 9.0 * t**2),
-])
-def test_delay_interpolation_exact_on_its_polynomial_class(interp, f, df):
-    h, size, n = 0.01, 7, 30  # ring wraps several times; samples 23..29 are live
-    buf, dbuf = _ring(f, df, n, size, h)
-    init = np.array([0.0, -9.0])
-    for q in np.linspace(23.0, 29.0, 37):
-        got = delay.delayed_value(buf, dbuf, init, 1, size, q, h, interp)
-        assert got == pytest.approx(f(q * h), rel=1e-12, abs=1e-12), q
-    assert delay.delayed_value(buf, dbuf, init, 1, size, 0.0, h, interp) == -9.0
-    assert delay.delayed_value(buf, dbuf, init, 1, size, -3.5, h, interp) == -9.0
-
-
-def test_linear_delay_not_exact_on_a_cubic_but_within_its_error_bound():
-    """Linear interpolation error <= h^2/8 max|f''| (so the cubic test above can fail)."""
-    f = lambda t: t**3  # noqa: E731
-    h, size = 0.1, 10
-    buf, dbuf = _ring(f, lambda t: 3 * t**2, 10, size, h)
-    init = np.zeros(2)
-    errs = [abs(delay.delayed_value(buf, dbuf, init, 1, size, q, h, delay.LINEAR) - f(q * h))
-            for q in np.linspace(1, 9, 81)]
-    assert max(errs) > 1e-5
-    assert max(errs) <= h**2 / 8 * 6 * 0.9 + 1e-15
-
-
-@pytest.mark.skipif(not hasattr(delay, "ring_value"), reason="no slot-major ring buffer")
-@pytest.mark.parametrize("interp, f, df", [
-    (delay.LINEAR, lambda t: 0.3 - 2.0 * t, lambda t: -2.0),
-    (delay.HERMITE, lambda t: 1.0 - t + 0.5 * t**2 - 3.0 * t**3, lambda t: -1 + t - 9.0 * t**2),
-])
-def test_slot_major_ring_buffer_exact_on_its_polynomial_class(interp, f, df):
-    """The kernel's ring buffer buf[slot, column] (value column 0, derivative column 1),
-    newest sample i in slot s = i % size: same exactness as delayed_value."""
-    h, size, n = 0.01, 7, 30
+def _ring_values(f, df, q_values, interp, h=0.01, size=7, n=30):
+    """Fill the kernel's ring buffer buf[slot, column] (value column 0, derivative column
+    1; the ring wraps several times, the newest sample n - 1 in slot (n - 1) % size) and
+    read it at the fractional sample indices q through ring_slots/ring_value, as the
+    kernel's measure() does."""
     buf = np.zeros((size, 2))
     for i in range(n):
         buf[i % size] = f(i * h), df(i * h)
     i_new = n - 1
-    for q in np.linspace(i_new - size + 1.5, i_new, 23):
+    out = []
+    for q in q_values:
         j0, j1, w = delay.ring_slots(q, i_new, i_new % size, size)
-        got = delay.ring_value(buf, 0, 1, j0, j1, w, h, interp)
-        assert got == pytest.approx(f(q * h), rel=1e-12, abs=1e-12), q
+        out.append(delay.ring_value(buf, 0, 1, j0, j1, w, h, DELAY_INTERP[interp]))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("interp", list(DELAY_INTERP))
+def test_delay_interpolation_exact_on_its_polynomial_class(interp):
+    (f, df), _, _ = DELAY_ORACLES[interp]
+    q = np.linspace(29 - 7 + 1.5, 29.0, 23)  # the live part of the ring
+    got = _ring_values(f, df, q, interp)
+    assert np.allclose(got, [f(x * 0.01) for x in q], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("interp", list(DELAY_INTERP))
+def test_delay_interpolation_not_exact_beyond_its_class_but_within_its_bound(interp):
+    """So that the exactness test above can fail."""
+    _, (f, df), bound = DELAY_ORACLES[interp]
+    h = 0.01
+    q = np.linspace(23.5, 29.0, 45)
+    errs = np.abs(_ring_values(f, df, q, interp, h=h) - [f(x * h) for x in q])
+    assert 1e-3 * bound(h) < errs.max() <= bound(h) * (1 + 1e-6)
+
+
+def test_every_registered_variant_has_an_oracle():
+    """A variant registered without an oracle here would be tested by nothing above."""
+    for name in PREDICTORS:
+        H_paper(name, 0.1, 100.0, 1j)
+    assert set(DELAY_ORACLES) == set(DELAY_INTERP)
+    for name in FRICTION:
+        _friction_oracle(name, 0.1, 0.0, 0.0, 4.0, 4.7, 0.4, 1e-3, 1e5, 300.0, 1e-4)
+    for kind in REFERENCE:
+        _reference_oracle(kind, 1.0)

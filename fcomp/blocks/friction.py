@@ -11,8 +11,12 @@ import math
 import numpy as np
 
 from fcomp.jit import njit
+from fcomp.registry import FRICTION
 
-NONE, COULOMB, COULOMB_VISCOUS, LUGRE, STICK_SLIP = 0, 1, 2, 3, 4
+COULOMB = FRICTION["coulomb"]
+COULOMB_VISCOUS = FRICTION["coulomb_viscous"]
+LUGRE = FRICTION["lugre"]
+STICK_SLIP = FRICTION["stick_slip"]
 
 
 @njit
@@ -70,6 +74,50 @@ def karnopp_force(v: float, u: float, Fc: float, Fs: float, band: float) -> floa
     if abs(v) < band:
         return min(max(u, -Fs), Fs)
     return Fc * sgn(v)
+
+
+@njit(inline=True)
+def friction_force(p, t: float, v: float, u: float, zb: float):
+    """Friction on the mass of the model ``p.friction_model`` at time t, velocity v, applied
+    force u and LuGre bristle state zb: returns (F [N], dz_d/dt [m/s]); dz_d/dt is 0 for
+    the static models. ``p`` is the kernel's parameter tuple (fcomp.packing)."""
+    code = p.friction_model
+    if code == LUGRE:
+        Fc = coulomb_level(t, p.friction_Fc, p.friction_fc_ramp, p.friction_fc_step,
+                           p.friction_fc_step_time)
+        dzb = lugre_zdot(v, zb, Fc, p.friction_Fs, p.friction_v_s, p.friction_sigma0)
+        return lugre_force(v, zb, dzb, p.friction_sigma0, p.friction_sigma1, p.friction_Fv), dzb
+    if code == COULOMB:
+        Fc = coulomb_level(t, p.friction_Fc, p.friction_fc_ramp, p.friction_fc_step,
+                           p.friction_fc_step_time)
+        return Fc * sgn(v), 0.0
+    if code == COULOMB_VISCOUS:
+        Fc = coulomb_level(t, p.friction_Fc, p.friction_fc_ramp, p.friction_fc_step,
+                           p.friction_fc_step_time)
+        return Fc * sgn(v) + p.friction_Fv * v, 0.0
+    if code == STICK_SLIP:
+        Fc = coulomb_level(t, p.friction_Fc, p.friction_fc_ramp, p.friction_fc_step,
+                           p.friction_fc_step_time)
+        return karnopp_force(v, u, Fc, p.friction_Fs, p.friction_stick_band), 0.0
+    return 0.0, 0.0
+
+
+@njit(inline=True)
+def lugre_bristle_exact(p, zb0: float, v: float, tau: float, Fc: float) -> float:
+    """LuGre bristle state after time tau with v held: the exact solution of eq. (68),
+    z = z_ss + (z0 - z_ss) exp(-a tau) with a = sigma0|v|/h(v), z_ss = h(v) sgn(v)/sigma0.
+
+    The method "rk4_lugre_exp" holds v at the mean velocity of the interval, which RK4
+    already knows: (x(t + tau) - x(t))/tau, i.e. the previous stage's velocity for a stage
+    and the RK4 quadrature (k1 + 2 k2 + 2 k3 + k4)[X]/6 for the step. That makes z exact for
+    a frozen a(v) and, with a(v) small (sticking), z(t + tau) = z0 + x(t + tau) - x(t) to
+    RK4's accuracy, where the end-point velocity would be first order. (bench/convergence.py)"""
+    hv = stribeck(v, Fc, p.friction_Fs, p.friction_v_s)
+    a = p.friction_sigma0 * abs(v) / hv
+    if a == 0.0:
+        return zb0 + v * tau
+    z_ss = hv * sgn(v) / p.friction_sigma0
+    return z_ss + (zb0 - z_ss) * math.exp(-a * tau)
 
 
 def lugre_steady_force(v, Fc: float, Fs: float, v_s: float, Fv: float):

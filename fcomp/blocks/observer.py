@@ -13,8 +13,9 @@ from __future__ import annotations
 import math
 
 from fcomp.jit import njit
+from fcomp.registry import G_FUNCTION
 
-LNCOSH, POWER, QUADRATIC, ABS = 0, 1, 2, 3
+LNCOSH, POWER, QUADRATIC = G_FUNCTION["lncosh"], G_FUNCTION["power"], G_FUNCTION["quadratic"]
 _LN2 = math.log(2.0)
 
 
@@ -48,3 +49,31 @@ def g_prime(code: int, v: float, k: float, alpha: float, mu: float) -> float:
     if v < 0.0:
         return -k
     return 0.0
+
+
+@njit(inline=True)
+def estimate(p, z: float, v_hat: float) -> float:
+    """a_hat = z - g(v_hat), eq. (33) [m/s^2]; kept in [0, a_max] when the projection is on.
+    ``p`` is the kernel's parameter tuple (fcomp.packing)."""
+    a_hat = z - g_value(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
+    if p.projection:
+        a_hat = min(max(a_hat, 0.0), p.observer_a_max)
+    return a_hat
+
+
+@njit(inline=True)
+def observer_rate(p, v_hat: float, u: float, a_hat: float, s_hat: float) -> float:
+    """dz/dt = g'(v_hat) (u/M - a_hat sgn(v_hat)), eq. (32) in the form that gives (35)."""
+    gp = g_prime(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
+    return gp * (u / p.plant_M - a_hat * s_hat)
+
+
+@njit(inline=True)
+def projected_z(p, z: float, v_hat: float) -> float:
+    """The projection's anti-windup: z moved so that a_hat = z - g(v_hat) lies in
+    [0, a_max]; z itself when it already does. Moving z rather than clipping a_hat alone
+    lets the estimate leave the bound as soon as the law drives it inward."""
+    g_hat = g_value(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
+    raw = z - g_hat
+    inside = min(max(raw, 0.0), p.observer_a_max)
+    return z if inside == raw else inside + g_hat

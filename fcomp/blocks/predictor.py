@@ -27,29 +27,33 @@ from fcomp.registry import MAX_PREDICTOR_ORDER, PREDICTOR
 EXACT, NONE, HEUN = PREDICTOR["exact"], PREDICTOR["none"], PREDICTOR["heun"]
 
 
-def predictor_coefficients(name: str, T_d: float, coeffs: tuple[float, ...] = ()) -> np.ndarray:
-    """c_1..c_n of the general structure for a named predictor (length MAX_PREDICTOR_ORDER,
-    zero padded). ``heun`` uses c_1 = T_d for its inner Euler prediction."""
-    c = np.zeros(MAX_PREDICTOR_ORDER)
-    table = {
+def _named_coefficients(name: str, T_d: float, coeffs: tuple[float, ...]) -> list[float]:
+    """The coefficient table of the named predictors (its length is the predictor's order).
+    ``heun`` uses c_1 = T_d for its inner Euler prediction, eq. (24)."""
+    return {
         "exact": [],
         "none": [],
-        "euler": [T_d],
-        "pade1": [T_d / 2.0],
-        "heun": [T_d],
-        "pade2": [T_d, T_d**2 / 2.0],
-        "pade2_eq28": [T_d / 2.0, T_d**2 / 12.0],
+        "euler": [T_d],  # eq. (23)
+        "pade1": [T_d / 2.0],  # eq. (28), n = 1
+        "heun": [T_d],  # eq. (24)
+        "pade2": [T_d, T_d**2 / 2.0],  # eq. (31), n = 2
+        "pade2_eq28": [T_d / 2.0, T_d**2 / 12.0],  # eq. (28), n = 2
         "general": list(coeffs),
-    }
-    vals = table[name]
+    }[name]
+
+
+def predictor_coefficients(name: str, T_d: float, coeffs: tuple[float, ...] = ()) -> np.ndarray:
+    """c_1..c_n of the general structure for a named predictor (length MAX_PREDICTOR_ORDER,
+    zero padded)."""
+    c = np.zeros(MAX_PREDICTOR_ORDER)
+    vals = _named_coefficients(name, T_d, coeffs)
     c[: len(vals)] = vals
     return c
 
 
 def predictor_order(name: str, coeffs: tuple[float, ...] = ()) -> int:
     """Number of cascaded L(s) filters the predictor needs."""
-    return {"exact": 0, "none": 0, "euler": 1, "pade1": 1, "heun": 1, "pade2": 2,
-            "pade2_eq28": 2, "general": len(coeffs)}[name]
+    return len(_named_coefficients(name, 0.0, coeffs))
 
 
 def transfer_function(name: str, T_d: float, N: float, s, coeffs: tuple[float, ...] = ()):
@@ -90,3 +94,23 @@ def heun_prediction(v_o: float, w0: float, wh: float, T_d: float, N: float):
     dj = filtered_derivative(v_j, wh, N)
     return v_o + 0.5 * T_d * (d1 + dj), d1, dj  # (25)
 
+
+
+@njit(inline=True)
+def predict_velocity(p, v: float, v_o: float, w1: float, w2: float, w3: float, w4: float,
+                     w_heun: float):
+    """v_hat of the run's predictor (``p``: the kernel's parameter tuple) from the delayed
+    v_o and the filter states; v is used by the ``exact`` oracle only. Returns
+    (v_hat, d1, d2, d3, d4, d_heun): the rates of the filter states w1..w4 and w_heun."""
+    code = p.predictor_name
+    if code == EXACT:
+        return v, 0.0, 0.0, 0.0, 0.0, 0.0
+    if code == NONE:
+        return v_o, 0.0, 0.0, 0.0, 0.0, 0.0
+    if code == HEUN:
+        v_hat, d1, dj = heun_prediction(v_o, w1, w_heun, p.assumed_delay, p.predictor_N)
+        return v_hat, d1, 0.0, 0.0, 0.0, dj
+    v_hat, d1, d2, d3, d4 = cascade_prediction(
+        v_o, w1, w2, w3, w4, p.predictor_c1, p.predictor_c2, p.predictor_c3, p.predictor_c4,
+        p.predictor_order, p.predictor_N)
+    return v_hat, d1, d2, d3, d4, 0.0

@@ -5,8 +5,10 @@ from __future__ import annotations
 import math
 
 from fcomp.jit import njit
+from fcomp.registry import REFERENCE
 
-STEP, SQUARE, TRIANGLE, SINE, RAMP = 0, 1, 2, 3, 4
+STEP, SQUARE = REFERENCE["step"], REFERENCE["square"]
+TRIANGLE, SINE = REFERENCE["triangle"], REFERENCE["sine"]
 
 
 @njit
@@ -31,3 +33,14 @@ def reference(code: int, t: float, amplitude: float, start: float, period: float
 def reference_filter_rate(r: float, r_f: float, w_pc: float) -> float:
     """d r_f/dt of H_p(s) = 1/(1 + s/w_pc), eq. (67)."""
     return w_pc * (r - r_f)
+
+
+@njit(inline=True)
+def reference_signal(p, t: float, t_major: float) -> float:
+    """r(t) of the run's reference (``p``: the kernel's parameter tuple). Step and square
+    references are read at the major step t_major and held over its RK4 stages, as
+    Simulink's Step block does in a fixed-step run, so a step at t_s acts exactly at t_s."""
+    kind = p.reference_kind
+    held = kind == STEP or kind == SQUARE
+    return reference(kind, t_major if held else t, p.reference_amplitude, p.reference_start,
+                     p.reference_period, p.reference_frequency)

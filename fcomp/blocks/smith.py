@@ -21,8 +21,9 @@ With a perfect model and no friction, x(t) is the delay-free response and x_o = 
 from __future__ import annotations
 
 from fcomp.jit import njit
+from fcomp.registry import CONTROLLER
 
-STEP_FORM, RAMP_FORM = 0, 1
+STEP_FORM = CONTROLLER["step"]
 
 
 @njit

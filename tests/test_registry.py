@@ -1,0 +1,43 @@
+"""The registries are the only source of model names (fcomp.registry): the parameter types
+accept exactly their keys, the codes are what the kernel branches on, and every registered
+name runs through the kernel."""
+
+from __future__ import annotations
+
+import typing
+
+import pytest
+
+from fcomp import ParameterError, make_params, simulate
+from fcomp.params import SimParams
+from fcomp.registry import CHOICES
+
+
+def _literal_values(dotted: str) -> tuple:
+    section, name = dotted.split(".")
+    model = SimParams.model_fields[section].annotation
+    return typing.get_args(model.model_fields[name].annotation)
+
+
+@pytest.mark.parametrize("dotted", list(CHOICES))
+def test_parameter_type_accepts_exactly_the_registry_keys(dotted):
+    assert _literal_values(dotted) == tuple(CHOICES[dotted])
+    with pytest.raises(ParameterError, match=dotted.replace(".", r"\.")):
+        make_params({dotted: "no_such_name"})
+
+
+@pytest.mark.parametrize("dotted", list(CHOICES))
+def test_codes_are_distinct_and_contiguous(dotted):
+    assert sorted(CHOICES[dotted].values()) == list(range(len(CHOICES[dotted])))
+
+
+SMOKE = [(dotted, name) for dotted, reg in CHOICES.items() for name in reg]
+
+
+@pytest.mark.parametrize("dotted, name", SMOKE, ids=[f"{d}={n}" for d, n in SMOKE])
+def test_every_registered_name_runs(dotted, name):
+    over = {dotted: name, "solver.horizon": 0.3, "solver.step": 1e-4}
+    if (dotted, name) == ("predictor.name", "general"):
+        over["predictor.coeffs"] = [0.05]
+    r = simulate(over)
+    assert r.status == "ok" and len(r.t) == 301
