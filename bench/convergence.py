@@ -70,7 +70,7 @@ def from_config(path: str) -> list[dict]:
 
     out = []
     for run in config.load(path).runs:
-        flat = flatten(run.params)
+        flat = {**flatten(run.params), **flatten(run.metrics)}
         flat["_label"] = ", ".join(f"{v}" for v in run.labels.values())
         out.append(flat)
     return out
@@ -88,11 +88,12 @@ def run_one(args):
     cfg, method, h = args
     from fcomp import simulate
     from fcomp.metrics import result_metrics
+    from fcomp.params import make_metrics, split_metrics
 
-    cfg = {k: v for k, v in cfg.items() if k != "_label"}
-    r = simulate({**cfg, "solver.method": method, "solver.step": h,
+    sim, met = split_metrics({k: v for k, v in cfg.items() if k != "_label"})
+    r = simulate({**sim, "solver.method": method, "solver.step": h,
                   "solver.log_interval": max(1e-3, h)})
-    m = result_metrics(r)
+    m = result_metrics(r, make_metrics(met))
     keep = {name: m[name] for name in TOL}
     x = r["x"]  # logged every 1 ms, or every step when h > 1 ms: then put on the 1 ms grid
     if h > 1e-3 and r.status == "ok":

@@ -98,8 +98,9 @@ def sweep(
         _fail(str(exc))
     except KeyboardInterrupt:
         _fail("interrupted; finished runs are kept, rerun the same command to resume", 130)
-    typer.echo(f"{summary.total} runs: {summary.ran} ran, {summary.skipped} already done, "
-               f"{len(summary.failed)} failed; {summary.wall_time:.1f} s -> {summary.out}")
+    measured = f"{summary.remeasured} re-measured (not run), " if summary.remeasured else ""
+    typer.echo(f"{summary.total} runs: {summary.ran} ran, {measured}{summary.skipped} already "
+               f"done, {len(summary.failed)} failed; {summary.wall_time:.1f} s -> {summary.out}")
     for line in summary.failed:
         typer.echo(f"  failed {line}", err=True)
     if summary.failed:
@@ -184,10 +185,11 @@ def run(
     from fcomp import config as cfg
     from fcomp.errors import ParameterError
     from fcomp.metrics import result_metrics
+    from fcomp.overrides import parse_sets
     from fcomp.simulate import simulate
 
     try:
-        params = cfg.single(config, set_)
+        params, conventions = cfg.single(config, parse_sets(set_))
     except ParameterError as exc:
         _fail(str(exc))
     for option, path in (("--timeseries", timeseries), ("--plot", plot)):
@@ -195,7 +197,7 @@ def run(
             _fail(f"{option} {path}: directory {path.resolve().parent} is not writable "
                   "or does not exist")  # before the run, not after it
     result = simulate(params)
-    metrics = result_metrics(result)
+    metrics = result_metrics(result, conventions)
     out = {"status": result.status, **metrics, "wall_time": result.wall_time}
     if json_out:
         typer.echo(json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v)

@@ -9,7 +9,12 @@ A config (docs/configs.md has the full format and a worked example) holds
   are the union of the blocks (a row without an observer does not multiply by k);
 - ``[[override]]``: per-cell overrides, ``where`` = axis values, ``set`` = parameters (the
   paper's N footnotes);
-- ``[table]``: the layout of the paper-style table (rows, column axis, metrics).
+- ``[table]``: the layout of the paper-style table (rows, column axis, metrics;
+  fcomp.table);
+- ``[plot]``: what ``fcomp plot`` draws of a figure config (checked by fcomp.plot).
+
+A run's ``metrics.*`` values are its metric conventions, kept apart from its simulation
+parameters (fcomp.params): they are not part of the run's identity.
 
 Every problem raises :class:`fcomp.errors.ParameterError` with one line naming the file and
 the key.
@@ -17,8 +22,6 @@ the key.
 
 from __future__ import annotations
 
-import hashlib
-import math
 import itertools
 import json
 import tomllib
@@ -28,20 +31,11 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from fcomp.errors import ParameterError, format_validation_error, lower_first, nearest
-from fcomp.metrics import METRIC_NAMES
-from fcomp.params import SimParams, field_names, flatten, make_params, nest
-
-CASE = "case"
-
-
-class TableLayout(BaseModel):
-    """How runs become the rows and columns of a paper-style table."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    rows: tuple[str, ...] = (CASE, "observer.k")
-    columns: str = "measurement.delay"
-    metrics: tuple[str, ...] = ("rise_time", "settling_time", "steady_state")
+from fcomp.errors import ParameterError, lower_first, nearest
+from fcomp.params import (Metrics, SimParams, field_names, flatten, make_metrics, make_params,
+                          run_hash, split_metrics)
+from fcomp.registry import METRIC_NAMES
+from fcomp.table import CASE, TableLayout, check_cells
 
 
 class Override(BaseModel):
@@ -78,11 +72,13 @@ class ConfigFile(BaseModel):
 
 @dataclass(frozen=True)
 class Run:
-    """One simulation of a sweep: its axis labels, its parameters and their hash."""
+    """One simulation of a sweep: its axis labels, its parameters, the hash of those (its
+    identity, fcomp.params.run_hash) and the conventions its response is measured by."""
 
     labels: dict[str, Any]
     params: SimParams
     run_hash: str
+    metrics: Metrics = Metrics()
 
 
 @dataclass(frozen=True)
@@ -101,16 +97,6 @@ class Experiment:
         for block in self.spec.sweep:
             seen += [a for a in block if a not in seen]
         return seen
-
-
-def params_hash(params: SimParams) -> str:
-    """Hash of a run's normalized parameters (canonical JSON of every field) and of the fcomp
-    version, so that results of another version are never reused by a resume."""
-    from fcomp import __version__
-
-    tree = {"params": params.model_dump(mode="json"), "fcomp": __version__}
-    canon = json.dumps(tree, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(canon.encode()).hexdigest()[:16]
 
 
 def load(path: str | Path, base: dict[str, Any] | None = None) -> Experiment:
@@ -181,15 +167,6 @@ def _check_layout(spec: ConfigFile, where: str) -> None:
     for name in (*spec.table.rows, spec.table.columns):
         if name not in valid:
             raise ParameterError(f"{where}: table: unknown parameter '{name}'{nearest(name, valid)}")
-    if spec.plot is not None:
-        from fcomp.packing import LOG_COLUMNS
-
-        allowed = [*LOG_COLUMNS, "r-x"]
-        for panel in spec.plot.panels:
-            if panel not in allowed:
-                raise ParameterError(
-                    f"{where}: plot.panels: unknown signal '{panel}'; allowed: {', '.join(allowed)}"
-                )
 
 
 def _flat_keys(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -262,79 +239,41 @@ def _expand(spec: ConfigFile, where: str) -> list[Run]:
                     flat.update(sets)
                     used[i] += 1
             label_text = ", ".join(f"{k}={v}" for k, v in labels.items())
-            params = make_params(flat, source=f"{where}: run [{label_text}]")
-            h = params_hash(params)
+            source = f"{where}: run [{label_text}]"
+            sim, met = split_metrics(flat)
+            params = make_params(sim, source=source)
+            h = run_hash(params)
             if h in seen:
                 raise ParameterError(
-                    f"{where}: duplicate run: [{label_text}] has the same parameters as "
-                    f"[{', '.join(f'{k}={v}' for k, v in seen[h].items())}]"
+                    f"{where}: duplicate run: [{label_text}] has the same simulation "
+                    f"parameters as [{', '.join(f'{k}={v}' for k, v in seen[h].items())}]"
+                    + (" (metrics.* are conventions of the measurement, not of the run: "
+                       "measure again with another [base] instead)" if met else "")
                 )
             seen[h] = labels
-            runs.append(Run(labels, params, h))
+            runs.append(Run(labels, params, h, make_metrics(met, source=source)))
     for i, n in enumerate(used):
         if n == 0:
             raise ParameterError(f"{where}: override[{i}].where: matches no run of the sweep")
-    _check_cells(runs, spec.table, where)
+    check_cells(((r.labels, flatten(r.params)) for r in runs), spec.table, where)
     return runs
-
-
-def cell_key(run: Run, layout: "TableLayout") -> tuple:
-    """The table row (values of layout.rows) and column value of a run."""
-    flat = flatten(run.params)
-    row = tuple(run.labels.get(CASE) if n == CASE else flat[n] for n in layout.rows)
-    return row, flat[layout.columns]
-
-
-def _check_cells(runs: list[Run], layout: "TableLayout", where: str) -> None:
-    cells: dict[tuple, Run] = {}
-    for run in runs:
-        key = cell_key(run, layout)
-        if key in cells:
-            a = ", ".join(f"{k}={v}" for k, v in cells[key].labels.items())
-            b = ", ".join(f"{k}={v}" for k, v in run.labels.items())
-            raise ParameterError(
-                f"{where}: table: runs [{a}] and [{b}] fall in the same cell; "
-                "add the axis that tells them apart to table.rows"
-            )
-        cells[key] = run
 
 
 _MISSING = object()
 
 
-def run_row_params(run: Run) -> dict[str, Any]:
-    """The typed parameter columns of a run's row (dotted names)."""
-    flat = flatten(run.params)
-    flat["predictor.coeffs"] = [float(c) for c in flat["predictor.coeffs"]]
-    for key, value in flat.items():  # optional numbers: missing is NaN in a float column
-        if value is None:
-            flat[key] = math.nan
-    return flat
-
-
-def single(path: str | Path | None, sets: list[str]) -> SimParams:
-    """Parameters of ``fcomp run``: the config's base (if any) plus ``key=value`` overrides."""
+def single(path: str | Path | None, sets: dict[str, Any]) -> tuple[SimParams, Metrics]:
+    """Parameters and metric conventions of ``fcomp run``: the config's [base] (if any)
+    plus dotted overrides (fcomp.overrides.parse_sets)."""
     flat: dict[str, Any] = {}
     where = "--set"
     if path is not None:
         exp = load(path)
         flat.update(_flat_keys(exp.spec.base))
         where = f"{path} with --set" if sets else str(path)
-    for item in sets:
-        if "=" not in item:
-            raise ParameterError(f"--set {item!r}: expected key=value")
-        key, value = item.split("=", 1)
-        _check_names([key], "--set", key)
-        flat[key] = _parse_value(value)
-    return make_params(flat, source=where)
+    flat.update(sets)
+    sim, met = split_metrics(flat)
+    return make_params(sim, source=where), make_metrics(met, source=where)
 
 
-def _parse_value(text: str) -> Any:
-    try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text  # a bare word: a name such as lugre or pade1
-
-
-__all__ = ["Experiment", "Run", "TableLayout", "load", "from_dict", "params_hash", "single",
-           "nest"]
+__all__ = ["Experiment", "Run", "load", "from_dict", "single"]

@@ -24,16 +24,16 @@ def lower_first(msg: str) -> str:
     return msg[:1].lower() + msg[1:]
 
 
-def format_validation_error(exc: ValidationError, source: str, prefix: str = "") -> str:
-    """One line for the first error of a pydantic ValidationError: 'source: path: message'."""
+def format_validation_error(exc: ValidationError, source: str, prefix: str = "",
+                            model: type | None = None) -> str:
+    """One line for the first error of a pydantic ValidationError: 'source: path: message'.
+    ``model`` is the validated model, whose field names are offered for an unknown key."""
     err = exc.errors()[0]
     loc = [str(p) for p in err["loc"]]
     path = ".".join(([prefix] if prefix else []) + loc)
     kind = err["type"]
     if kind == "extra_forbidden":
-        from fcomp.params import SimParams  # local import: params imports this module
-
-        valid = _valid_names(SimParams, loc[:-1])
+        valid = _valid_names(model, loc[:-1]) if model is not None else []
         msg = f"unknown key '{loc[-1]}'{nearest(loc[-1], valid)}"
     elif kind == "literal_error":
         expected = err.get("ctx", {}).get("expected", "")

@@ -1,6 +1,10 @@
 """Step-response metrics of a run: the numbers of the paper's Tables 2 and 3, and a few more.
 
-Conventions (fcomp.params.Metrics holds the knobs; defaults in brackets):
+A metric convention is a function of the response, not of the simulation (as with
+python-control's ``step_info``): :func:`step_metrics` takes the response arrays and the
+conventions, so a stored response can be measured again under other conventions without
+simulating it again. Conventions (fcomp.params.Metrics holds the knobs; defaults in
+brackets):
 
 - The response y is the actual position x(t) [``signal = "x"``] or the measured x_o(t).
   Times are measured from the step instant ``reference.start``.
@@ -27,18 +31,12 @@ import math
 
 import numpy as np
 
-from fcomp.params import Metrics
+from fcomp.params import Metrics, SimParams
+from fcomp.registry import METRIC_NAMES
 
-METRIC_NAMES = (
-    "rise_time",
-    "settling_time",
-    "steady_state",
-    "overshoot",
-    "peak",
-    "peak_time",
-    "iae",
-    "final_abs_e",
-)
+#: The log columns a measurement needs: the response x or x_o, r and x for the IAE, e for
+#: the final estimation error. fcomp.store keeps them for every run (its "response").
+RESPONSE_COLUMNS = ("t", "r", "x", "x_o", "e")
 
 
 def _first_crossing(t: np.ndarray, y: np.ndarray, level: float) -> float:
@@ -112,12 +110,18 @@ def empty_metrics() -> dict[str, float]:
     return {name: math.nan for name in METRIC_NAMES}
 
 
-def result_metrics(result) -> dict[str, float]:
-    """Metrics of a :class:`fcomp.simulate.SimResult` by its own conventions."""
+def response_metrics(params: SimParams, response: dict[str, np.ndarray],
+                     conventions: Metrics | None = None) -> dict[str, float]:
+    """Metrics of a run's response (columns RESPONSE_COLUMNS) under ``conventions``
+    (default: fcomp.params.Metrics())."""
+    conv = conventions if conventions is not None else Metrics()
+    return step_metrics(response["t"], response[conv.signal], response["r"], response["x"],
+                        response["e"], conv, params.reference.amplitude,
+                        params.reference.start)
+
+
+def result_metrics(result, conventions: Metrics | None = None) -> dict[str, float]:
+    """Metrics of a :class:`fcomp.simulate.SimResult` (all NaN unless it ended ok)."""
     if result.status != "ok":
         return empty_metrics()
-    p = result.params
-    conv = p.metrics
-    y = result[conv.signal]
-    return step_metrics(result.t, y, result["r"], result["x"], result["e"], conv,
-                        p.reference.amplitude, p.reference.start)
+    return response_metrics(result.params, result.data, conventions)

@@ -4,12 +4,18 @@ A :class:`SimParams` is a tree of small frozen pydantic models, one per block of
 The dotted path of a field (``observer.k``, ``measurement.delay``, ``predictor.name``) is the
 name used in TOML configs, sweep axes, Parquet columns and reports alike.
 
+The metric conventions (:class:`Metrics`, the ``metrics.*`` names) are not part of a
+simulation: they are how its response is measured afterwards (fcomp.metrics), so they are
+validated here but kept apart from SimParams and from the run's identity (:func:`run_hash`).
+
 Invalid input raises :class:`fcomp.errors.ParameterError` with a message that names the
 parameter and the allowed values; nothing else escapes :func:`make_params`.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 from typing import Any, Literal
 
@@ -185,7 +191,6 @@ class SimParams(BaseModel):
     predictor: Predictor = Predictor()
     measurement: Measurement = Measurement()
     solver: Solver = Solver()
-    metrics: Metrics = Metrics()
 
     @model_validator(mode="after")
     def _grid(self) -> "SimParams":
@@ -249,16 +254,65 @@ def _is_multiple(a: float, b: float) -> bool:
     return q.is_integer() and q >= 1
 
 
+#: The section of the metric conventions in configs and rows.
+METRICS_SECTION = "metrics"
+
+
 def make_params(overrides: dict[str, Any] | None = None, *, source: str = "parameters") -> SimParams:
     """Build validated parameters from nested or dotted overrides of the Table 1 defaults.
 
     ``make_params({"observer.k": 5, "measurement": {"delay": 0.2}})``
     """
     tree = nest(overrides or {})
+    if METRICS_SECTION in tree:
+        names = ", ".join(f"{METRICS_SECTION}.{k}" for k in tree[METRICS_SECTION]) \
+            if isinstance(tree[METRICS_SECTION], dict) else METRICS_SECTION
+        raise ParameterError(
+            f"{source}: {names}: metric conventions are not simulation parameters; "
+            "pass them to fcomp.metrics.result_metrics (fcomp.params.make_metrics)"
+        )
     try:
         return SimParams.model_validate(tree)
     except ValidationError as exc:
-        raise ParameterError(format_validation_error(exc, source)) from None
+        raise ParameterError(format_validation_error(exc, source, model=SimParams)) from None
+
+
+def make_metrics(overrides: dict[str, Any] | None = None, *,
+                 source: str = "parameters") -> Metrics:
+    """Metric conventions from ``{"settle_band": 0.01}`` or ``{"metrics.settle_band": 0.01}``."""
+    tree = nest(overrides or {})
+    tree = tree.get(METRICS_SECTION, tree) if set(tree) <= {METRICS_SECTION} else tree
+    try:
+        return Metrics.model_validate(tree)
+    except ValidationError as exc:
+        raise ParameterError(
+            format_validation_error(exc, source, prefix=METRICS_SECTION, model=Metrics)
+        ) from None
+
+
+def split_metrics(flat: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Dotted overrides split into (simulation parameters, metric conventions)."""
+    sim = {k: v for k, v in flat.items() if k.split(".")[0] != METRICS_SECTION}
+    met = {k: v for k, v in flat.items() if k.split(".")[0] == METRICS_SECTION}
+    return sim, met
+
+
+def run_hash(params: SimParams) -> str:
+    """A run's identity: the hash of its normalized simulation parameters (canonical JSON
+    of every field) and of the fcomp version, so that results of another version are never
+    reused by a resume. Metric conventions are not part of it: changing them re-measures
+    the stored responses instead of re-simulating."""
+    from fcomp import __version__
+
+    tree = {"params": params.model_dump(mode="json"), "fcomp": __version__}
+    canon = json.dumps(tree, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canon.encode()).hexdigest()[:16]
+
+
+def metrics_hash(conventions: Metrics) -> str:
+    """The identity of a set of metric conventions (stored with each measured row)."""
+    canon = json.dumps(conventions.model_dump(mode="json"), sort_keys=True)
+    return hashlib.sha256(canon.encode()).hexdigest()[:16]
 
 
 def nest(flat: dict[str, Any]) -> dict[str, Any]:
@@ -281,8 +335,11 @@ def nest(flat: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def flatten(params: SimParams) -> dict[str, Any]:
-    """Dotted-name view of every field: the columns of a metrics row."""
+def flatten(params: SimParams | Metrics) -> dict[str, Any]:
+    """Dotted-name view of every field of a SimParams, or of a Metrics (``metrics.*``): the
+    columns of a metrics row."""
+    if isinstance(params, Metrics):
+        return {f"{METRICS_SECTION}.{name}": value for name, value in params}
     out: dict[str, Any] = {}
     for section, model in params:
         for name, value in model:
@@ -291,9 +348,11 @@ def flatten(params: SimParams) -> dict[str, Any]:
 
 
 def field_names() -> list[str]:
-    """All valid dotted parameter names, for error messages and docs."""
-    return [
+    """All valid dotted parameter names (simulation and metric conventions), for configs,
+    error messages and docs."""
+    sim = [
         f"{section}.{name}"
         for section, info in SimParams.model_fields.items()
         for name in info.annotation.model_fields  # type: ignore[union-attr]
     ]
+    return sim + [f"{METRICS_SECTION}.{name}" for name in Metrics.model_fields]

@@ -10,8 +10,25 @@ from pathlib import Path
 
 import numpy as np
 
-from fcomp.config import CASE, Experiment
+from fcomp.config import Experiment
+from fcomp.errors import ParameterError
+from fcomp.packing import LOG_COLUMNS
 from fcomp.simulate import simulate
+from fcomp.table import CASE
+
+#: What a panel may show: a logged signal, or "r-x", the tracking error.
+PANELS = (*LOG_COLUMNS, "r-x")
+
+
+def check_panels(exp: Experiment) -> None:
+    """Refuse a plot config whose panels name no logged signal."""
+    if exp.spec.plot is None:
+        raise ParameterError(f"{exp.path}: plot: this config has no [plot] section")
+    for panel in exp.spec.plot.panels:
+        if panel not in PANELS:
+            raise ParameterError(
+                f"{exp.path}: plot.panels: unknown signal '{panel}'; allowed: {', '.join(PANELS)}"
+            )
 
 
 def _series(result, name: str) -> np.ndarray:
@@ -30,11 +47,8 @@ def figure(exp: Experiment, out: str | Path) -> Path:
     """Simulate the runs of ``exp`` and save its plot as a PNG at ``out``."""
     from matplotlib.figure import Figure
 
+    check_panels(exp)
     spec = exp.spec.plot
-    if spec is None:
-        from fcomp.errors import ParameterError
-
-        raise ParameterError(f"{exp.path}: plot: this config has no [plot] section")
     fig = Figure(figsize=(7.5, 2.6 * len(spec.panels)), layout="constrained")
     axes = fig.subplots(len(spec.panels), 1, squeeze=False)[:, 0]
     for run in exp.runs:

@@ -15,103 +15,17 @@ from typing import Any
 import pandas as pd
 
 from fcomp import store
-from fcomp.config import CASE, TableLayout
-from fcomp.paper import CASE_LABELS, TOLERANCE, published
+from fcomp.paper import published
+from fcomp.table import TableLayout, cells, wide
 
 FORMATS = ("text", "markdown", "csv", "latex")
 METRIC_LABELS = {"rise_time": "Rise time (s)", "settling_time": "Settling time (s)",
                  "steady_state": "Steady state"}
 
 
-def _norm(value: Any) -> Any:
-    """Missing values (None, NaN) compare equal to each other in row keys."""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return None
-    return value
-
-
-def _key(rec: pd.Series, layout: TableLayout) -> tuple:
-    return tuple(_norm(rec[c]) if c in rec else None for c in layout.rows)
-
-
-def _label(key: tuple, layout: TableLayout) -> str:
-    parts = dict(zip(layout.rows, key))
-    case = parts.get(CASE)
-    label = CASE_LABELS.get(case, str(case)) if case is not None else ""
-    rest = []
-    for k, v in parts.items():
-        if k == CASE or v is None or _no_k(case, k):
-            continue
-        short = "k" if k == "observer.k" else k
-        rest.append(f"{short}={v:g}" if isinstance(v, float) else f"{short}={v}")
-    return ", ".join(([label] if label else []) + rest)
-
-
-def _no_k(case: Any, key: str) -> bool:
-    """The paper prints no gain for the two rows without an observer."""
-    return key == "observer.k" and case in ("no_friction", "no_compensation")
-
-
-def cells(df: pd.DataFrame, layout: TableLayout, paper_table: int | None) -> pd.DataFrame:
-    """Long form: one row per table cell with ours, the paper's value and the difference.
-    Table rows appear in the order of their first run (config order)."""
-    pub = published(paper_table) if paper_table else None
-    out = []
-    for _, run in df.iterrows():
-        key = _key(run, layout)
-        parts = dict(zip(layout.rows, key))
-        for metric in layout.metrics:
-            ours = float(run[metric])
-            paper = _published(pub, parts, run, layout, metric)
-            diff = ours - paper if not (math.isnan(paper) or math.isnan(ours)) else math.nan
-            out.append({
-                "row": _label(key, layout), **parts,
-                "column": float(run[layout.columns]), "metric": metric, "ours": ours,
-                "paper": paper, "diff": diff, "status": run["status"],
-                "within": (abs(diff) <= TOLERANCE.get(metric, 0.0)
-                           if not math.isnan(diff) else False),
-            })
-    long = pd.DataFrame(out)
-    if long.empty:
-        return long
-    order = {r: i for i, r in enumerate(dict.fromkeys(long["row"]))}
-    return long.sort_values("row", key=lambda s: s.map(order), kind="stable").reset_index(drop=True)
-
-
-def _published(pub, parts: dict, run, layout: TableLayout, metric: str) -> float:
-    if pub is None or CASE not in parts:
-        return math.nan
-    sel = (pub["case"] == parts[CASE]) & (pub["metric"] == metric)
-    sel &= (pub["delay"] - float(run[layout.columns])).abs() < 1e-9
-    if "observer.k" in parts and not _no_k(parts[CASE], "observer.k"):
-        sel &= (pub["k"] - float(parts["observer.k"])).abs() < 1e-9
-    hit = pub[sel]
-    return float(hit["value"].iloc[0]) if len(hit) else math.nan
-
-
-def paper_layout(df: pd.DataFrame, layout: TableLayout) -> pd.DataFrame:
-    """Wide form: a row per table row, a column ``metric@T_d`` per metric and delay."""
-    return _wide(cells(df, layout, None), layout, with_paper=False)
-
-
-def _wide(long: pd.DataFrame, layout: TableLayout, with_paper: bool) -> pd.DataFrame:
-    if long.empty:
-        return pd.DataFrame()
-    long = long.assign(cell=long["metric"] + "@" + long["column"].map(lambda v: f"{v:g}"))
-    rows = list(dict.fromkeys(long["row"]))
-    cols = []
-    for metric in layout.metrics:
-        cols += sorted({c for c in long["cell"] if c.startswith(metric + "@")},
-                       key=lambda c: float(c.split("@")[1]))
-    values = {"ours": ""} | ({"paper": ":paper", "diff": ":diff"} if with_paper else {})
-    out = long.drop_duplicates("row").set_index("row")[list(layout.rows)].loc[rows].copy()
-    if CASE in layout.rows and "observer.k" in layout.rows:  # the paper prints no k there
-        out.loc[out[CASE].isin(["no_friction", "no_compensation"]), "observer.k"] = None
-    for c in cols:
-        part = long[long["cell"] == c].set_index("row")
-        for field, suffix in values.items():
-            out[c + suffix] = part[field].reindex(rows).astype(float)
-    return out.reset_index()
+def result_cells(df: pd.DataFrame, layout: TableLayout, paper_table: int | None) -> pd.DataFrame:
+    """The long-form cells of a result, beside the published Table ``paper_table`` if any."""
+    return cells(df, layout, published(paper_table) if paper_table else None)
 
 
 def find_results(root: Path) -> list[Path]:
@@ -199,15 +113,15 @@ def report(root: Path, fmt: str = "text") -> str:
     for path in find_results(root):
         df, meta = store.read_table(path)
         layout = TableLayout(**meta.get("layout", {}))
-        long = cells(df, layout, meta.get("paper_table"))
+        long = result_cells(df, layout, meta.get("paper_table"))
         title = meta.get("name", path.parent.name)
         if meta.get("paper_table"):
             n_in = int(long["within"].sum())
             title += f" vs paper Table {meta['paper_table']} (ours (paper diff)); " \
                      f"{n_in}/{len(long)} cells within tolerance"
         if fmt == "csv":
-            wide = _wide(long, layout, with_paper=bool(meta.get("paper_table")))
-            frames.append(wide.assign(result=meta.get("name", path.parent.name)))
+            table = wide(long, layout, with_paper=bool(meta.get("paper_table")))
+            frames.append(table.assign(result=meta.get("name", path.parent.name)))
             continue
         parts.append(render(long, layout, fmt, title))
     if fmt == "csv":

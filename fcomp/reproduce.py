@@ -12,9 +12,9 @@ from pathlib import Path
 import pandas as pd
 
 from fcomp import store
-from fcomp.config import TableLayout
 from fcomp.paper import TOLERANCE
-from fcomp.report import cells, find_results
+from fcomp.report import find_results, result_cells
+from fcomp.table import TableLayout
 
 
 def paper_cells(root: Path) -> dict[str, pd.DataFrame]:
@@ -24,7 +24,7 @@ def paper_cells(root: Path) -> dict[str, pd.DataFrame]:
         df, meta = store.read_table(path)
         if meta.get("paper_table"):
             layout = TableLayout(**meta.get("layout", {}))
-            out[meta["name"]] = cells(df, layout, meta["paper_table"])
+            out[meta["name"]] = result_cells(df, layout, meta["paper_table"])
     return out
 
 

@@ -4,6 +4,8 @@ The runs go through joblib (``loky`` processes by default, ``dask`` for a cluste
 ``return_as="generator_unordered"``; the driver persists every finished run at once
 (fcomp.store), skips runs already on disk, and merges the per-run files into the sweep's
 tables at the end. A diverged or failing run is a row with its status, not a lost sweep.
+A run on disk whose metric conventions differ from the config's is measured again from its
+stored response, without simulating it again.
 """
 
 from __future__ import annotations
@@ -20,10 +22,12 @@ from typing import Any, Callable
 import pandas as pd
 
 from fcomp import __version__, store
-from fcomp.config import CASE, Experiment, Run, run_row_params
+from fcomp.config import Experiment, Run
 from fcomp.errors import ParameterError
-from fcomp.metrics import METRIC_NAMES, empty_metrics, result_metrics
+from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, response_metrics, result_metrics
+from fcomp.params import flatten, metrics_hash
 from fcomp.simulate import simulate
+from fcomp.table import CASE, paper_layout
 
 BACKENDS = ("loky", "threading", "sequential", "dask")
 SCHEDULER_ENV = "FCOMP_SCHEDULER"
@@ -39,26 +43,40 @@ class SweepSummary:
     skipped: int
     failed: tuple[str, ...]  # "labels: status (message)" per failed run
     wall_time: float
+    remeasured: int = 0  # runs measured again from their stored response, not simulated
 
 
-def run_one(run: Run, timeseries: bool = False) -> tuple[dict[str, Any], dict | None]:
-    """Simulate one run and build its metrics row (executed in a worker)."""
+def measured_row(run: Run, metrics: dict[str, float]) -> dict[str, Any]:
+    """The labels, parameters, metric conventions and metrics of a run's row."""
+    row: dict[str, Any] = {CASE: run.labels.get(CASE)}
+    flat = flatten(run.params)
+    flat["predictor.coeffs"] = [float(c) for c in flat["predictor.coeffs"]]
+    row.update(flat)
+    row.update(flatten(run.metrics))
+    row.update(metrics)
+    row["metrics_hash"] = metrics_hash(run.metrics)
+    return row
+
+
+def run_one(run: Run, timeseries: bool = False):
+    """Simulate one run (executed in a worker): returns (its metrics row, the response its
+    metrics need or None, its whole time series when ``timeseries``, else None)."""
     start = time.perf_counter()
-    series = None
+    series = response = None
     try:
         result = simulate(run.params)
-        metrics = result_metrics(result)
+        metrics = result_metrics(result, run.metrics)
         status, message, t_fail = result.status, "", result.t_fail
         if status == "diverged":
             message = f"state left the bound or became non-finite at t = {t_fail:.6g} s"
+        else:
+            response = {k: result.data[k] for k in RESPONSE_COLUMNS}
         if timeseries:
-            series = {k: v for k, v in result.data.items()}
+            series = dict(result.data)
     except Exception as exc:  # a bug in one run must not kill the sweep
         metrics, status, t_fail = empty_metrics(), "error", math.nan
         message = "".join(traceback.format_exception_only(type(exc), exc)).strip()
-    row: dict[str, Any] = {CASE: run.labels.get(CASE)}
-    row.update(run_row_params(run))
-    row.update(metrics)
+    row = measured_row(run, metrics)
     row.update(
         status=status,
         message=message,
@@ -67,7 +85,25 @@ def run_one(run: Run, timeseries: bool = False) -> tuple[dict[str, Any], dict | 
         run_hash=run.run_hash,
         fcomp_version=__version__,
     )
-    return row, series
+    return row, response, series
+
+
+def remeasure(run: Run, target: Path) -> bool:
+    """Measure a persisted run again under the run's metric conventions, from its stored
+    response; False when the row or the response is not on disk (the run must be redone)."""
+    old = store.read_run(target, run.run_hash)
+    if old is None:
+        return False
+    if old["status"] == "ok":
+        response = store.read_response(target, run.run_hash)
+        if response is None:
+            return False
+        metrics = response_metrics(run.params, response, run.metrics)
+    else:
+        metrics = empty_metrics()
+    row = {**old, **measured_row(run, metrics)}
+    store.write_run(target, row)
+    return True
 
 
 def warm_up() -> None:
@@ -153,8 +189,20 @@ def sweep(
         raise ParameterError(
             f"--out {out}: results directory is not writable ({exc.strerror})"
         ) from None
-    done = set() if force else store.done_hashes(target, with_timeseries=timeseries)
-    todo = [r for r in exp.runs if r.run_hash not in done]
+    states = {} if force else store.run_states(target)
+    todo, stale = [], []
+    for r in exp.runs:
+        state = states.get(r.run_hash)
+        if state is None or (timeseries and not state["timeseries"] and state["status"] != "error"):
+            todo.append(r)
+        elif state["metrics_hash"] != metrics_hash(r.metrics):
+            stale.append(r)
+    remeasured = 0
+    for r in stale:  # in the driver: reading a response and measuring it takes milliseconds
+        if remeasure(r, target):
+            remeasured += 1
+        else:
+            todo.append(r)
     if todo:
         warm_up()
         ctx, n_jobs, close = _backend(jobs, backend, scheduler)
@@ -162,8 +210,11 @@ def sweep(
             with ctx:
                 par = joblib.Parallel(n_jobs=n_jobs, return_as="generator_unordered")
                 results = par(joblib.delayed(run_one)(r, timeseries) for r in todo)
-                for i, (row, series) in enumerate(results, 1):
-                    if series is not None:  # before the row: a run on disk has its series
+                for i, (row, response, series) in enumerate(results, 1):
+                    # before the row: a run on disk has its response and series
+                    if response is not None:
+                        store.write_response(target, row["run_hash"], response)
+                    if series is not None:
                         store.write_timeseries(target, row["run_hash"], series)
                     store.write_run(target, row)
                     if progress is not None:
@@ -172,8 +223,9 @@ def sweep(
             close()
     df = merge(exp, target)
     failed = [_failure_line(exp, row) for _, row in df.iterrows() if row["status"] != "ok"]
-    return SweepSummary(target, len(exp.runs), len(todo), len(exp.runs) - len(todo),
-                        tuple(failed), time.perf_counter() - start)
+    return SweepSummary(target, len(exp.runs), len(todo),
+                        len(exp.runs) - len(todo) - remeasured, tuple(failed),
+                        time.perf_counter() - start, remeasured)
 
 
 def _failure_line(exp: Experiment, row) -> str:
@@ -186,8 +238,6 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
     """Merge the per-run rows of ``exp`` (in config order) into metrics.parquet and
     table.parquet; both are rewritten atomically under the directory's lock. Labels come
     from the current config, so a renamed case shows its new name."""
-    from fcomp.report import paper_layout
-
     order = {r.run_hash: i for i, r in enumerate(exp.runs)}
     cases = {r.run_hash: r.labels.get(CASE) for r in exp.runs}
     with store.locked(target):
@@ -204,4 +254,4 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
     return df
 
 
-__all__ = ["sweep", "run_one", "merge", "SweepSummary", "METRIC_NAMES", "BACKENDS"]
+__all__ = ["sweep", "run_one", "remeasure", "merge", "SweepSummary", "BACKENDS"]

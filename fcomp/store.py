@@ -4,12 +4,17 @@ Layout of ``OUT/<config name>/``:
 
 - ``runs/<hash>.parquet``: one row per finished run, written to a temporary name and renamed,
   so a reader never sees half a file; a crash loses at most the runs still in flight.
+- ``responses/<hash>.parquet``: what the metrics need of each run that ended ok (x, x_o,
+  r and e on the log grid, zstd-compressed; fcomp.metrics.RESPONSE_COLUMNS), so that a
+  change of the metric conventions re-measures runs instead of simulating them again.
 - ``metrics.parquet``: every run of the config, one typed column per parameter, label and
   metric; its schema metadata holds the config's TOML text.
 - ``table.parquet``: the same numbers in the paper's layout (fcomp.report.paper_layout).
 - ``timeseries/<hash>.parquet``: optional time series.
 
-This is the only module that touches pyarrow.
+This is the only module that touches pyarrow, and the only one that converts missing
+values: a row handed to it holds None or NaN for a missing number; on disk a missing value
+is null; read back, a missing number is NaN and a missing text None (pandas' convention).
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import tempfile
 from pathlib import Path
 from typing import Any, Iterator
 
+import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -36,24 +42,32 @@ def run_dir(out: Path) -> Path:
     return out / "runs"
 
 
-def done_hashes(out: Path, with_timeseries: bool = False) -> set[str]:
-    """Hashes of the runs already persisted under ``out`` as readable Parquet files (a file
-    cut short by a crash of the machine does not count, so its run is redone; reading the
-    status column of each file costs about 0.6 ms a run). With ``with_timeseries``, a run
-    counts only if its time series is there too, or if it failed with an error (it has
-    none)."""
+def response_dir(out: Path) -> Path:
+    return out / "responses"
+
+
+def run_states(out: Path) -> dict[str, dict[str, Any]]:
+    """What is on disk of each persisted run: run_hash -> {"status", "metrics_hash",
+    "response", "timeseries"} (the last two: whether those files are there). A run file cut
+    short by a crash of the machine does not count, so its run is redone; reading two
+    columns of each file costs about 0.6 ms a run."""
     d = run_dir(out)
     if not d.is_dir():
-        return set()
-    failed_with_error: dict[str, bool] = {}
-    for p in d.glob("*.parquet"):
-        table = _read(p, ["status"])  # dropped at once: a thousand held tables cost ~100 MB
-        if table is not None:
-            failed_with_error[p.stem] = "error" in table.column("status").to_pylist()
-    if not with_timeseries:
-        return set(failed_with_error)
+        return {}
+    responses = {p.stem for p in response_dir(out).glob("*.parquet")}
     series = {p.stem for p in (out / "timeseries").glob("*.parquet") if _footer_ok(p)}
-    return {h for h, err in failed_with_error.items() if h in series or err}
+    states: dict[str, dict[str, Any]] = {}
+    for p in d.glob("*.parquet"):
+        table = _read(p, ["status", "metrics_hash"])  # dropped at once: a thousand held
+        if table is None:  # tables cost ~100 MB
+            continue
+        states[p.stem] = {
+            "status": table.column("status").to_pylist()[0],
+            "metrics_hash": table.column("metrics_hash").to_pylist()[0],
+            "response": p.stem in responses,
+            "timeseries": p.stem in series,
+        }
+    return states
 
 
 def _footer_ok(path: Path) -> bool:
@@ -65,6 +79,12 @@ def _footer_ok(path: Path) -> bool:
     return True
 
 
+def _missing_to_null(row: dict[str, Any]) -> dict[str, Any]:
+    """NaN numbers as None, which Arrow stores as null (a missing metric is null to any
+    Parquet reader); the one place where fcomp converts missing values on the way out."""
+    return {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in row.items()}
+
+
 def _read(path: Path, columns: list[str] | None = None) -> pa.Table | None:
     """A Parquet file (its ``columns``, or whole), or None when it cannot be read.
     ParquetFile.read: for one-row files it is 1.6x faster than pq.read_table."""
@@ -74,12 +94,12 @@ def _read(path: Path, columns: list[str] | None = None) -> pa.Table | None:
         return None
 
 
-def _atomic_write(table: pa.Table, path: Path) -> None:
+def _atomic_write(table: pa.Table, path: Path, **options: Any) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     try:
-        pq.write_table(table, tmp)
+        pq.write_table(table, tmp, **options)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -117,12 +137,31 @@ def write_run(out: Path, row: dict[str, Any]) -> None:
     """Persist one finished run as ``runs/<hash>.parquet``.
 
     Built with ``from_pylist`` rather than through pandas: a quarter of the cost (1 ms instead
-    of 5 ms, a few per cent of a short Coulomb run), the same schema, and NaN stored as null
-    as pandas does it (a missing metric is null to any Parquet reader)."""
-    row = {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in row.items()}
-    table = pa.Table.from_pylist([row])
+    of 5 ms, a few per cent of a short Coulomb run) and the same schema."""
+    table = pa.Table.from_pylist([_missing_to_null(row)])
     table = table.cast(pa.schema([f.with_type(_column_type(f)) for f in table.schema]))
     _atomic_write(table, run_dir(out) / f"{row['run_hash']}.parquet")
+
+
+def read_run(out: Path, run_hash: str) -> dict[str, Any] | None:
+    """One persisted run's row (missing values as None), or None if it cannot be read."""
+    table = _read(run_dir(out) / f"{run_hash}.parquet")
+    return None if table is None else table.to_pylist()[0]
+
+
+def write_response(out: Path, run_hash: str, response: dict[str, Any]) -> None:
+    """The columns of a run's log that its metrics need, as ``responses/<hash>.parquet``
+    (zstd; about 0.4 MB for 40 s at a 1 ms log)."""
+    table = pa.table({k: np.asarray(v, dtype=float) for k, v in response.items()})
+    _atomic_write(table, response_dir(out) / f"{run_hash}.parquet", compression="zstd")
+
+
+def read_response(out: Path, run_hash: str) -> dict[str, np.ndarray] | None:
+    """A stored response as arrays, or None if it is missing or unreadable."""
+    table = _read(response_dir(out) / f"{run_hash}.parquet")
+    if table is None:
+        return None
+    return {name: table.column(name).to_numpy() for name in table.column_names}
 
 
 def write_timeseries(out: Path, run_hash: str, data: dict[str, Any]) -> None:
@@ -137,24 +176,18 @@ def read_runs(out: Path, hashes: set[str] | None = None) -> pd.DataFrame:
 
     Each file is read, turned into Python rows and dropped before the next: a thousand
     one-row Arrow tables held at once cost the driver about 100 MB, their rows about 20 MB
-    (docs/performance.md, section 7)."""
+    (docs/performance.md, section 7). A missing number is NaN in its float column."""
     files = sorted(run_dir(out).glob("*.parquet"))
     if hashes is not None:
         files = [f for f in files if f.stem in hashes]
-    if not files:
-        return pd.DataFrame()
     rows: list[dict[str, Any]] = []
+    floats: set[str] = set()
     for f in files:
         table = _read(f)  # an unreadable file is a run to redo, not a row
-        if table is None:
-            continue
-        floats = [fl.name for fl in table.schema if pa.types.is_floating(fl.type)]
-        for row in table.to_pylist():
-            for name in floats:  # a missing number is NaN in pandas, as on the pandas path
-                if row[name] is None:
-                    row[name] = math.nan
-            rows.append(row)
-    return pd.DataFrame(rows)
+        if table is not None:
+            rows.extend(table.to_pylist())
+            floats.update(fl.name for fl in table.schema if pa.types.is_floating(fl.type))
+    return pd.DataFrame(rows).astype({name: float for name in floats})
 
 
 def _plain(df: pd.DataFrame) -> pd.DataFrame:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import tomllib
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -11,6 +12,7 @@ from typer.testing import CliRunner
 
 from fcomp import __version__
 from fcomp.cli import app
+from fcomp.params import flatten
 
 runner = CliRunner()
 
@@ -103,10 +105,13 @@ def test_random_invalid_configs_exit_2_without_traceback(tmp_path, key, value, w
     path = tmp_path / "p.toml"
     path.write_text(text)
     try:
-        cfg.load(path)
-        return  # some combinations are valid (e.g. plant.M = true is refused, k = 0 is fine)
+        exp = cfg.load(path)
     except cfg.ParameterError:
-        pass
+        exp = None
+    if exp is not None:  # a valid combination (k = 0, say): the value reached every run
+        parsed = tomllib.loads(f"v = {value}")["v"]
+        assert all(flatten(r.params)[key] == parsed for r in exp.runs), (key, value)
+        return
     res = runner.invoke(app, ["sweep", str(path), "--out", str(tmp_path / "o")])
     assert res.exit_code == 2, res.output
     assert "Traceback" not in res.output and len(res.output.strip().splitlines()) == 1

@@ -16,6 +16,7 @@ import pytest
 from scipy import signal
 
 from fcomp import make_params, simulate
+from fcomp.params import make_metrics
 from fcomp.metrics import result_metrics, rise_time, settling_time, step_metrics
 from fcomp.params import Metrics
 
@@ -57,14 +58,14 @@ def test_no_friction_closed_loop_matches_control_step_info():
     """The linear 'No friction exists' run (eq. 63 with H_p), on x and on x_o."""
     p = {"friction.model": "none", "observer.compensation": False,
          "measurement.delay": 0.2, "solver.horizon": 6.0, "solver.step": 1e-3}
+    r = simulate(p)
     for sig in ("x", "x_o"):
-        r = simulate({**p, "metrics.signal": sig})
-        m = result_metrics(r)
+        m = result_metrics(r, make_metrics({"signal": sig}))
         _compare_with_control(r.t, r[sig], m, 1e-3)
     # the measured response is the actual one shifted by T_d: same rise time, settling
     # time later by exactly T_d
-    mx = result_metrics(simulate({**p, "metrics.signal": "x"}))
-    mo = result_metrics(simulate({**p, "metrics.signal": "x_o"}))
+    mx = result_metrics(r, make_metrics({"metrics.signal": "x"}))
+    mo = result_metrics(r, make_metrics({"metrics.signal": "x_o"}))
     # (tolerance: the two final samples, x(6) and x(5.8), differ by ~1e-7 and the levels are
     # fractions of the final sample)
     assert mo["rise_time"] == pytest.approx(mx["rise_time"], abs=1e-6)
@@ -170,6 +171,8 @@ def test_diverged_run_has_all_nan_metrics():
 
 
 def test_params_metric_defaults_are_the_documented_convention():
-    m = make_params().metrics
+    m = make_metrics()
+    assert result_metrics(simulate({"solver.horizon": 3.0})) == result_metrics(
+        simulate({"solver.horizon": 3.0}), m)  # the default of result_metrics
     assert (m.signal, m.rise_low, m.rise_high, m.settle_band, m.relative_to,
             m.final_window) == ("x", 0.1, 0.9, 0.02, "final", 0.0)

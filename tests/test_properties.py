@@ -68,7 +68,7 @@ def valid_params(draw):
 @given(valid_params())
 def test_random_valid_parameters_simulate_ok_or_diverged(p):
     r = simulate(p)
-    assert r.status in ("ok", "diverged")
+    assert math.isnan(r.t_fail) == (r.status == "ok")
     t = r.t
     assert t[0] == 0.0 and np.all(np.diff(t) > 0)
     if r.status == "ok":
@@ -83,8 +83,12 @@ def test_random_valid_parameters_simulate_ok_or_diverged(p):
                 if not math.isnan(m["settling_time"]):
                     assert m["rise_time"] <= m["settling_time"] + 1e-12
     else:
-        assert 0.0 < r.t_fail <= p["solver.horizon"] + 1e-12
+        assert r.status == "diverged"
+        assert t[-1] < r.t_fail <= p["solver.horizon"] + 1e-12
         assert all(math.isnan(v) for v in result_metrics(r).values())
+        # the same run with a looser bound leaves it later, or not at all
+        looser = simulate({**p, "solver.bound": 10.0 * p.get("solver.bound", 1e6)})
+        assert looser.status == "ok" or looser.t_fail >= r.t_fail
 
 
 @st.composite

@@ -63,6 +63,29 @@ def test_rerun_skips_done_runs_and_force_reruns(small_config, tmp_path):
     pd.testing.assert_frame_equal(a[cols], b[cols])
 
 
+def test_changed_metric_conventions_remeasure_without_simulating(small_config, tmp_path):
+    """metrics.* is not part of a run's identity: a new settling band re-measures the stored
+    responses (no run simulated) and gives what a fresh sweep at that band gives."""
+    exp = config.load(small_config)
+    first = sweep(exp, tmp_path / "a", jobs=1)
+    assert first.remeasured == 0
+    base, _ = store.read_table(first.out / "metrics.parquet")  # at the config's 2 % band
+    tighter = config.load(small_config, base={"metrics.settle_band": 0.005})
+    assert [r.run_hash for r in tighter.runs] == [r.run_hash for r in exp.runs]
+    again = sweep(tighter, tmp_path / "a", jobs=1)
+    assert (again.ran, again.remeasured, again.skipped) == (0, 10, 0)
+    fresh = sweep(tighter, tmp_path / "b", jobs=1)
+    assert (fresh.ran, fresh.remeasured) == (10, 0)
+    a, _ = store.read_table(again.out / "metrics.parquet")
+    b, _ = store.read_table(fresh.out / "metrics.parquet")
+    cols = [c for c in a.columns if c != "wall_time"]
+    pd.testing.assert_frame_equal(a[cols], b[cols])
+    assert set(a["metrics.settle_band"]) == {0.005}
+    settled = base["settling_time"].notna() & a["settling_time"].notna()
+    assert settled.sum() >= 6
+    assert (a["settling_time"][settled] > base["settling_time"][settled]).all()
+
+
 def test_one_and_two_workers_give_identical_tables(small_config, tmp_path):
     exp = config.load(small_config)
     one = sweep(exp, tmp_path / "one", jobs=1)

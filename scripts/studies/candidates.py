@@ -5,7 +5,7 @@ Each candidate changes the [base] of configs/table2.toml and table3.toml for eve
 top), reruns both sweeps on 2 workers and counts the cells within the check's
 tolerance (fcomp.paper.TOLERANCE). Prints a markdown table.
 
-    python scripts/explore/candidates.py [name ...]
+    python scripts/studies/candidates.py [name ...]
 """
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 prints, per metric, the largest difference to the committed results/ over the cells that
 end the same way (settled or not) in both, and the cells that do not.
 
-    python scripts/explore/step_check.py
+    python scripts/studies/step_check.py
 """
 from __future__ import annotations
 

@@ -1,0 +1,34 @@
+"""``key=value`` overrides from the command line (``--set``): the value is read as a TOML
+value (``0.2``, ``true``, ``[0.1, 0.2]``, ``"pade1"``), a bare word as a name (``lugre``)."""
+
+from __future__ import annotations
+
+import tomllib
+from typing import Any
+
+from fcomp.errors import ParameterError, nearest
+from fcomp.params import field_names
+
+
+def parse_value(text: str) -> Any:
+    """A TOML value, or the text itself when it is a bare word such as lugre or pade1."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def parse_sets(items: list[str], option: str = "--set") -> dict[str, Any]:
+    """Dotted overrides from ``key=value`` items; an unknown key or an item without ``=``
+    is a ParameterError naming the option."""
+    out: dict[str, Any] = {}
+    valid = field_names()
+    for item in items:
+        if "=" not in item:
+            raise ParameterError(f"{option} {item!r}: expected key=value")
+        key, value = item.split("=", 1)
+        key = key.strip()
+        if key not in valid:
+            raise ParameterError(f"{option} {key}: unknown key '{key}'{nearest(key, valid)}")
+        out[key] = parse_value(value.strip())
+    return out

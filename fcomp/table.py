@@ -1,0 +1,164 @@
+"""The paper's table layout: how the runs of a sweep become the rows and columns of a table.
+
+A :class:`TableLayout` (the ``[table]`` section of a config) names the parameters whose
+values make a row (by default the case, i.e. the paper's row name, and the observer gain),
+the parameter whose values are the columns (by default the delay T_d) and the metrics shown.
+:func:`cells` turns a sweep's metrics rows into the long form, one row per table cell, with
+the published value beside ours when a published table is given; :func:`paper_layout` is
+the wide form stored as table.parquet. Formatting is fcomp.report's.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Iterable
+
+import pandas as pd
+from pydantic import BaseModel, ConfigDict
+
+from fcomp.errors import ParameterError
+from fcomp.paper import CASE_LABELS, TOLERANCE
+
+#: The name of the sweep axis that picks a case preset ([cases.NAME] of a config).
+CASE = "case"
+
+#: The paper prints no observer gain for its two rows without an observer.
+NO_OBSERVER_CASES = ("no_friction", "no_compensation")
+
+
+class TableLayout(BaseModel):
+    """How runs become the rows and columns of a paper-style table."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    rows: tuple[str, ...] = (CASE, "observer.k")
+    columns: str = "measurement.delay"
+    metrics: tuple[str, ...] = ("rise_time", "settling_time", "steady_state")
+
+
+def _norm(value: Any) -> Any:
+    """Missing values (None, NaN) compare equal to each other in row keys."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return None
+    return value
+
+
+def cell_key(case: Any, flat: dict[str, Any], layout: TableLayout) -> tuple:
+    """The table row (values of layout.rows) and column value of a run, from its case label
+    and its flattened parameters."""
+    row = tuple(case if n == CASE else _norm(flat.get(n)) for n in layout.rows)
+    return row, flat.get(layout.columns)
+
+
+def check_cells(runs: Iterable[tuple[dict, dict]], layout: TableLayout, where: str) -> None:
+    """Refuse two runs (labels, flattened parameters) that fall in the same table cell."""
+    cells: dict[tuple, dict] = {}
+    for labels, flat in runs:
+        key = cell_key(labels.get(CASE), flat, layout)
+        if key in cells:
+            a = ", ".join(f"{k}={v}" for k, v in cells[key].items())
+            b = ", ".join(f"{k}={v}" for k, v in labels.items())
+            raise ParameterError(
+                f"{where}: table: runs [{a}] and [{b}] fall in the same cell; "
+                "add the axis that tells them apart to table.rows"
+            )
+        cells[key] = labels
+
+
+def _row_key(rec: pd.Series, layout: TableLayout) -> tuple:
+    return tuple(_norm(rec[c]) if c in rec else None for c in layout.rows)
+
+
+def axis_label(name: str) -> str:
+    """A parameter's short name in a table: observer.k -> k, measurement.delay -> T_d."""
+    return {"observer.k": "k", "measurement.delay": "T_d"}.get(name, name)
+
+
+def row_label(key: tuple, layout: TableLayout) -> str:
+    """'Cancellation without prediction, k=5': the paper's row name and the other row axes."""
+    parts = dict(zip(layout.rows, key))
+    case = parts.get(CASE)
+    label = CASE_LABELS.get(case, str(case)) if case is not None else ""
+    rest = []
+    for k, v in parts.items():
+        if k == CASE or v is None or (k == "observer.k" and case in NO_OBSERVER_CASES):
+            continue
+        rest.append(f"{axis_label(k)}={v:g}" if isinstance(v, float) else f"{axis_label(k)}={v}")
+    return ", ".join(([label] if label else []) + rest)
+
+
+def _published(pub: pd.DataFrame | None, parts: dict, column: float, metric: str) -> float:
+    """The published value of a cell (pub in the long form of fcomp.paper.published)."""
+    if pub is None or CASE not in parts:
+        return math.nan
+    sel = (pub["case"] == parts[CASE]) & (pub["metric"] == metric)
+    sel &= (pub["delay"] - column).abs() < 1e-9
+    if "observer.k" in parts and parts[CASE] not in NO_OBSERVER_CASES:
+        sel &= (pub["k"] - float(parts["observer.k"])).abs() < 1e-9
+    hit = pub[sel]
+    return float(hit["value"].iloc[0]) if len(hit) else math.nan
+
+
+def _marker(pub: pd.DataFrame | None, parts: dict, column: float, metric: str) -> str:
+    if pub is None or CASE not in parts or "marker" not in pub:
+        return ""
+    sel = (pub["case"] == parts[CASE]) & (pub["metric"] == metric)
+    sel &= (pub["delay"] - column).abs() < 1e-9
+    if "observer.k" in parts and parts[CASE] not in NO_OBSERVER_CASES:
+        sel &= (pub["k"] - float(parts["observer.k"])).abs() < 1e-9
+    hit = pub[sel]
+    mark = hit["marker"].iloc[0] if len(hit) else ""
+    return mark if isinstance(mark, str) else ""
+
+
+def cells(df: pd.DataFrame, layout: TableLayout, pub: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Long form: one row per table cell with ours and, if ``pub`` is given, the published
+    value, the difference, whether it is within tolerance and the paper's footnote marker.
+    Table rows appear in the order of their first run (config order)."""
+    out = []
+    for _, run in df.iterrows():
+        key = _row_key(run, layout)
+        parts = dict(zip(layout.rows, key))
+        column = float(run[layout.columns])
+        for metric in layout.metrics:
+            ours = float(run[metric])
+            paper = _published(pub, parts, column, metric)
+            diff = ours - paper if not (math.isnan(paper) or math.isnan(ours)) else math.nan
+            out.append({
+                "row": row_label(key, layout), **parts, "column": column, "metric": metric,
+                "ours": ours, "paper": paper, "diff": diff, "status": run["status"],
+                "within": (abs(diff) <= TOLERANCE.get(metric, 0.0)
+                           if not math.isnan(diff) else False),
+                "marker": _marker(pub, parts, column, metric),
+            })
+    long = pd.DataFrame(out)
+    if long.empty:
+        return long
+    order = {r: i for i, r in enumerate(dict.fromkeys(long["row"]))}
+    return long.sort_values("row", key=lambda s: s.map(order), kind="stable").reset_index(drop=True)
+
+
+def wide(long: pd.DataFrame, layout: TableLayout, with_paper: bool) -> pd.DataFrame:
+    """Wide form: a row per table row, a column ``metric@value`` per metric and column
+    value (with ``:paper`` and ``:diff`` beside each when ``with_paper``)."""
+    if long.empty:
+        return pd.DataFrame()
+    long = long.assign(cell=long["metric"] + "@" + long["column"].map(lambda v: f"{v:g}"))
+    rows = list(dict.fromkeys(long["row"]))
+    cols = []
+    for metric in layout.metrics:
+        cols += sorted({c for c in long["cell"] if c.startswith(metric + "@")},
+                       key=lambda c: float(c.split("@")[1]))
+    values = {"ours": ""} | ({"paper": ":paper", "diff": ":diff"} if with_paper else {})
+    out = long.drop_duplicates("row").set_index("row")[list(layout.rows)].loc[rows].copy()
+    if CASE in layout.rows and "observer.k" in layout.rows:  # the paper prints no k there
+        out.loc[out[CASE].isin(list(NO_OBSERVER_CASES)), "observer.k"] = None
+    for c in cols:
+        part = long[long["cell"] == c].set_index("row")
+        for field, suffix in values.items():
+            out[c + suffix] = part[field].reindex(rows).astype(float)
+    return out.reset_index()
+
+
+def paper_layout(df: pd.DataFrame, layout: TableLayout) -> pd.DataFrame:
+    """The wide table of a sweep's metrics rows, without published values (table.parquet)."""
+    return wide(cells(df, layout), layout, with_paper=False)
