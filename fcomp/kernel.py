@@ -29,15 +29,44 @@ from fcomp.blocks.smith import smith_position, smith_velocity, velocity_model_ra
 from fcomp.jit import njit
 from fcomp.packing import (DELAYED, NDELAYED, NSTATE, RF, V, VMP, VMV, W0, W1, W2, W3, WH,
                            X, XM1, XM2, ZB, ZO, IMP, IP, IV)
-from fcomp.registry import METHOD, STATUS
+from fcomp.registry import CONTROLLER, METHOD, STATUS
 
 # columns of the delay-line buffer: the delayed signals, then their time derivatives
 B_X, B_V, B_VMV, B_XM2 = (DELAYED.index(n) for n in ("x", "v", "v_m", "x_m2"))
 NBUF = NDELAYED
 EXP_BRISTLE = METHOD["rk4_lugre_exp"]
+OPEN_LOOP = CONTROLLER["open_loop"]
 OK, DIVERGED = STATUS["ok"], STATUS["diverged"]
 
 assert (X, V, ZB) == (0, 1, 2) and NSTATE == 17  # state_of, stage, with_bristle spell these out
+
+
+@njit(inline=True)
+def controller(p, t, t_major, y, x_o, v_o, vm_delayed, xm2_delayed):
+    """The controller side of Figure 1 at time t: the reference r and its filter, eq. (67),
+    the Smith position loop, eq. (62)/(65), with its model of the velocity loop, and the
+    Smith velocity loop, eq. (56)/(59); t_major is the instant at which step-like references
+    are read (fcomp.blocks.reference.reference_signal). With controller.form = "open_loop"
+    the (filtered) reference is the force itself: u_0 = r_f/M and no controller state moves.
+
+    Returns (r, r_f, u_0, rates): u_0 is the velocity loop's output before the gain M, rates
+    the derivatives of (v_m, i_v, x_m1, v_mp, i_mp, x_m2, i_p, r_f) in the order of y."""
+    form = p.controller_form
+    r = reference_signal(p, t, t_major)
+    if p.reference_filter:
+        r_f = y[RF]
+        drf = reference_filter_rate(r, r_f, p.reference_w_pc)
+    else:
+        r_f = r
+        drf = 0.0
+    if form == OPEN_LOOP:
+        return r, r_f, r_f / p.plant_M, (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, drf)
+    # position loop, eq. (62)/(65), and its model of the velocity loop
+    v_ref, e_p = smith_position(form, p.controller_Kp, r_f, x_o, y[XM1], xm2_delayed, y[IP])
+    dvmp, dimp = velocity_model_rate(form, p.controller_Kv, v_ref, y[VMP], y[IMP])
+    # velocity loop, eq. (56)/(59)
+    u0, e_v = smith_velocity(form, p.controller_Kv, v_ref, v_o, y[VMV], vm_delayed, y[IV])
+    return r, r_f, u0, (u0, e_v, v_ref, dvmp, dimp, y[VMP], e_p, drf)
 
 
 @njit(inline=True)
@@ -50,20 +79,7 @@ def rhs(t, t_major, y, p, x_o, v_o, vm_delayed, xm2_delayed, zb):
     order of y, and the algebraic signals for the log.
     """
     M = p.plant_M
-    form = p.controller_form
-    # reference and reference filter, eq. (67)
-    r = reference_signal(p, t, t_major)
-    if p.reference_filter:
-        r_f = y[RF]
-        drf = reference_filter_rate(r, r_f, p.reference_w_pc)
-    else:
-        r_f = r
-        drf = 0.0
-    # position loop, eq. (62)/(65), and its model of the velocity loop
-    v_ref, e_p = smith_position(form, p.controller_Kp, r_f, x_o, y[XM1], xm2_delayed, y[IP])
-    dvmp, dimp = velocity_model_rate(form, p.controller_Kv, v_ref, y[VMP], y[IMP])
-    # velocity loop, eq. (56)/(59)
-    u0, e_v = smith_velocity(form, p.controller_Kv, v_ref, v_o, y[VMV], vm_delayed, y[IV])
+    r, r_f, u0, c = controller(p, t, t_major, y, x_o, v_o, vm_delayed, xm2_delayed)
     u_c = M * u0
     # velocity predictor, Figure 3
     v = y[V]
@@ -75,7 +91,7 @@ def rhs(t, t_major, y, p, x_o, v_o, vm_delayed, xm2_delayed, zb):
     dzo = observer_rate(p, v_hat, u, a_hat, s_hat)
     # friction on the mass and the plant, eqs. (1)-(2), (68)-(70)
     F, dzb = friction_force(p, t, v, u, zb)
-    dy = (v, (u - F) / M, dzb, u0, e_v, v_ref, dvmp, dimp, y[VMP], e_p, drf, dzo,
+    dy = (v, (u - F) / M, dzb, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], dzo,
           d1, d2, d3, d4, dj)
     return dy, (r, r_f, u, F, v_hat, a_hat)
 

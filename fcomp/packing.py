@@ -132,6 +132,7 @@ FIELDS: tuple[Field, ...] = (
     Field("predictor_c3", float, lambda p: _coefficients(p)[2]),
     Field("predictor_c4", float, lambda p: _coefficients(p)[3]),
     Field("predictor_order", int, lambda p: predictor_order(p.predictor.name, p.predictor.coeffs)),
+    _param("measurement.delay"),
     _choice("measurement.interp"),
     _param("measurement.noise_x"),
     _param("measurement.noise_v"),
@@ -141,6 +142,7 @@ FIELDS: tuple[Field, ...] = (
     _choice("solver.method"),
     _param("solver.step"),
     _param("solver.bound"),
+    _param("solver.rest_velocity"),
     # derived: the delays in steps of h (fractional in general), the delay the Smith models
     # and the predictor assume, the grid
     Field("delay_steps", float, lambda p: steps(p.measurement.delay, p.solver.step)),

@@ -155,6 +155,11 @@ class Solver(BaseModel):
     horizon: float = Field(40.0, gt=0, allow_inf_nan=False, description="simulated time [s]")
     log_interval: float = Field(1e-3, gt=0, allow_inf_nan=False, description="[s]")
     bound: float = Field(1e6, gt=0, allow_inf_nan=False, description="divergence bound on |state|")
+    rest_velocity: float = Field(
+        1e-9, ge=0, allow_inf_nan=False,
+        description="rk4_events: a sliding mass slower than this [m/s] is at rest (sticks if "
+                    "the contact holds the applied force)",
+    )
 
 
 class Metrics(BaseModel):

@@ -51,17 +51,22 @@ REFERENCE = {
 }
 
 #: Smith-predictor controller forms: step tracking eqs. (55)-(57), (61)-(63);
-#: ramp tracking eqs. (58)-(60), (64)-(66).
+#: ramp tracking eqs. (58)-(60), (64)-(66); or no feedback at all, for friction experiments
+#: on the mass alone (the reference r(t) is then the applied force u_c in N).
 CONTROLLER = {
     "step": 0,
     "ramp": 1,
+    "open_loop": 2,
 }
 
-#: Step methods: the paper's ode4 over the whole state, or RK4 with the LuGre bristle
-#: state advanced by its exact exponential solution over the step (velocity held).
+#: Step methods: the paper's ode4 over the whole state; RK4 with the LuGre bristle state
+#: advanced by its exact exponential solution over the step (velocity held); or RK4
+#: between switching instants that are located and stepped to (sticking as a mode, the
+#: bristle state as in rk4_lugre_exp).
 METHOD = {
     "rk4": 0,
     "rk4_lugre_exp": 1,
+    "rk4_events": 2,  # RK4 between located switching instants (fcomp.events)
 }
 
 #: How the ring buffers return a delayed value between stored samples.
@@ -85,7 +90,8 @@ CHOICES = {
 MAX_PREDICTOR_ORDER = 4
 
 #: How a run ended, as the kernel returns it.
-STATUS = {"ok": 0, "diverged": 1}
+STATUS = {"ok": 0, "diverged": 1, "chattering": 2}  # chattering: rk4_events stopped a run
+# whose switching instants accumulate (more than fcomp.events.MAX_EVENTS_PER_STEP in one step)
 STATUS_NAMES = {code: name for name, code in STATUS.items()}
 
 #: The step-response metrics of a run (fcomp.metrics computes them), by column name.

@@ -63,12 +63,19 @@ def run_one(run: Run, timeseries: bool = False):
     metrics need or None, its whole time series when ``timeseries``, else None)."""
     start = time.perf_counter()
     series = response = None
+    n_events = None
     try:
         result = simulate(run.params)
+        n_events = result.n_events
         metrics = result_metrics(result, run.metrics)
         status, message, t_fail = result.status, "", result.t_fail
         if status == "diverged":
             message = f"state left the bound or became non-finite at t = {t_fail:.6g} s"
+        elif status == "chattering":
+            from fcomp.events import MAX_EVENTS_PER_STEP
+
+            message = (f"switching instants accumulate at t = {t_fail:.6g} s (more than "
+                       f"{MAX_EVENTS_PER_STEP} in one step); the run was stopped")
         else:
             response = {k: result.data[k] for k in RESPONSE_COLUMNS}
         if timeseries:
@@ -81,6 +88,7 @@ def run_one(run: Run, timeseries: bool = False):
         status=status,
         message=message,
         t_fail=t_fail,
+        n_events=n_events,  # switching instants located (rk4_events only)
         wall_time=time.perf_counter() - start,
         run_hash=run.run_hash,
         fcomp_version=__version__,

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from fcomp import kernel
+from fcomp.registry import METHOD
 from fcomp.packing import LOG_COLUMNS, NLOG, initial_state, log_rows, pack
 from fcomp.params import SimParams, make_params
 from fcomp.registry import STATUS_NAMES
@@ -29,6 +30,7 @@ class SimResult:
     t_fail: float
     wall_time: float
     meta: dict[str, Any] = field(default_factory=dict)
+    n_events: int | None = None  # switching instants located (rk4_events), else None
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.data[name]
@@ -53,7 +55,14 @@ def simulate(params: SimParams | dict[str, Any] | None = None) -> SimResult:
     kp = pack(p)
     log = np.empty((log_rows(kp), NLOG))
     start = time.perf_counter()
-    rows, status, t_fail = kernel.simulate_kernel(kp, initial_state(p), log)
+    n_events = None
+    if kp.solver_method == METHOD["rk4_events"]:
+        from fcomp.events import simulate_events_kernel  # compiled on first use only
+
+        rows, status, t_fail, n_events = simulate_events_kernel(kp, initial_state(p), log)
+        n_events = int(n_events)
+    else:
+        rows, status, t_fail = kernel.simulate_kernel(kp, initial_state(p), log)
     wall = time.perf_counter() - start
     data = {name: log[:rows, j].copy() for j, name in enumerate(LOG_COLUMNS)}
-    return SimResult(p, data, STATUS_NAMES[int(status)], float(t_fail), wall)
+    return SimResult(p, data, STATUS_NAMES[int(status)], float(t_fail), wall, n_events=n_events)

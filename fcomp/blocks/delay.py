@@ -52,3 +52,55 @@ def ring_value(buf, col: int, dcol: int, j0: int, j1: int, w: float, h: float,
     w3 = w2 * w
     return ((2.0 * w3 - 3.0 * w2 + 1.0) * a + (w3 - 2.0 * w2 + w) * da
             + (-2.0 * w3 + 3.0 * w2) * b + (w3 - w2) * db)
+
+
+# --- the delay line of the event-located method -----------------------------------------
+# Its samples are the ends of every accepted segment: the grid steps and the switching
+# instants between them, so that no interpolation spans a kink of a delayed signal. Each
+# sample keeps the signal's value and its derivative from the left and from the right
+# (they differ at a switching instant). Samples live in a ring of capacity cap under
+# absolute indices first..last (slot = index % cap).
+
+
+@njit(inline=True)
+def history_locate(ht, first: int, last: int, cap: int, j: int, q: float) -> int:
+    """The absolute index j, first <= j <= last, with t_j <= q < t_{j+1} (j = last when
+    q >= t_last), walked to from a previous answer j: queries move forward with time, and
+    only a root search steps back within one segment."""
+    if j < first:
+        j = first
+    if j > last:
+        j = last
+    while j < last and ht[(j + 1) % cap] <= q:
+        j += 1
+    while j > first and ht[j % cap] > q:
+        j -= 1
+    return j
+
+
+@njit(inline=True)
+def history_value(ht, hv, hdr, hdl, last: int, cap: int, j: int, q: float, col: int,
+                  interp: int):
+    """(value, time derivative) of column col of the samples at time q in [t_j, t_{j+1}]:
+    linear interpolation (Simulink's Transport Delay) or cubic Hermite with the right
+    derivative at t_j and the left derivative at t_{j+1}."""
+    k0 = j % cap
+    a = hv[k0, col]
+    if j == last:
+        return a, hdr[k0, col]
+    k1 = (j + 1) % cap
+    t0 = ht[k0]
+    dt = ht[k1] - t0
+    w = (q - t0) / dt
+    b = hv[k1, col]
+    if interp == LINEAR:
+        return a + w * (b - a), (b - a) / dt
+    da = hdr[k0, col] * dt
+    db = hdl[k1, col] * dt
+    w2 = w * w
+    w3 = w2 * w
+    value = ((2.0 * w3 - 3.0 * w2 + 1.0) * a + (w3 - 2.0 * w2 + w) * da
+             + (-2.0 * w3 + 3.0 * w2) * b + (w3 - w2) * db)
+    rate = ((6.0 * w2 - 6.0 * w) * a + (3.0 * w2 - 4.0 * w + 1.0) * da
+            + (6.0 * w - 6.0 * w2) * b + (3.0 * w2 - 2.0 * w) * db) / dt
+    return value, rate

@@ -13,6 +13,7 @@ import numpy as np
 from fcomp.jit import njit
 from fcomp.registry import FRICTION
 
+NONE = FRICTION["none"]
 COULOMB = FRICTION["coulomb"]
 COULOMB_VISCOUS = FRICTION["coulomb_viscous"]
 LUGRE = FRICTION["lugre"]
@@ -118,6 +119,56 @@ def lugre_bristle_exact(p, zb0: float, v: float, tau: float, Fc: float) -> float
         return zb0 + v * tau
     z_ss = hv * sgn(v) / p.friction_sigma0
     return z_ss + (zb0 - z_ss) * math.exp(-a * tau)
+
+
+@njit(inline=True)
+def held_level(p, t: float, t_held: float) -> float:
+    """Coulomb level Fc(t) [N] with its jump (friction.fc_step) read at t_held, the instant a
+    segment of the event-located method holds its discontinuous inputs at."""
+    level = p.friction_Fc + p.friction_fc_ramp * t
+    if p.friction_fc_step != 0.0 and t_held >= p.friction_fc_step_time:
+        level += p.friction_fc_step
+    return level
+
+
+@njit(inline=True)
+def can_stick(code: int) -> bool:
+    """Whether a friction model is set-valued at v = 0, so that the mass can stick: the
+    Coulomb-type models. LuGre sticks through its bristle state instead (eq. 68)."""
+    return code == COULOMB or code == COULOMB_VISCOUS or code == STICK_SLIP
+
+
+@njit(inline=True)
+def static_level(p, Fc: float) -> float:
+    """The largest force the contact holds at rest [N]: Fc for coulomb and coulomb_viscous
+    (Fc sgn(v) with sgn(0) anywhere in [-1, 1]; the viscous part is 0 at rest), the
+    break-away level Fs for stick_slip (Karnopp); 0 for the models that cannot stick."""
+    code = p.friction_model
+    if code == STICK_SLIP:
+        return p.friction_Fs
+    if code == COULOMB or code == COULOMB_VISCOUS:
+        return Fc
+    return 0.0
+
+
+@njit(inline=True)
+def mode_friction(p, Fc: float, d: float, v: float, u: float, zb: float):
+    """Friction of the event-located method, where the direction of motion d is a mode held
+    over a segment: returns (F [N], dz_d/dt [m/s]). For a Coulomb-type model, d = +-1 is
+    sliding, F = Fc d (+ Fv v for coulomb_viscous; Karnopp's stick_slip slides at Fc), and
+    d = 0 is sticking, where the friction balances the applied force u exactly (the mode
+    holds only while |u| <= static_level). LuGre and none do not depend on d."""
+    code = p.friction_model
+    if code == LUGRE:
+        dzb = lugre_zdot(v, zb, Fc, p.friction_Fs, p.friction_v_s, p.friction_sigma0)
+        return lugre_force(v, zb, dzb, p.friction_sigma0, p.friction_sigma1, p.friction_Fv), dzb
+    if code == NONE:
+        return 0.0, 0.0
+    if d == 0.0:
+        return u, 0.0
+    if code == COULOMB_VISCOUS:
+        return Fc * d + p.friction_Fv * v, 0.0
+    return Fc * d, 0.0
 
 
 def lugre_steady_force(v, Fc: float, Fs: float, v_s: float, Fv: float):

@@ -114,3 +114,32 @@ def predict_velocity(p, v: float, v_o: float, w1: float, w2: float, w3: float, w
         v_o, w1, w2, w3, w4, p.predictor_c1, p.predictor_c2, p.predictor_c3, p.predictor_c4,
         p.predictor_order, p.predictor_N)
     return v_hat, d1, d2, d3, d4, 0.0
+
+
+@njit(inline=True)
+def predictor_rate(p, v_rate: float, v_o_rate: float, d1: float, d2: float, d3: float,
+                   d4: float, dj: float) -> float:
+    """dv_hat/dt of the run's predictor, from the rates of v (for the exact oracle) and of
+    v_o, and the current filter outputs d_j (each L(s) = sN/(s + N) output d obeys
+    dd/dt = N (du/dt - d) for its input u, eq. (26))."""
+    code = p.predictor_name
+    N = p.predictor_N
+    if code == EXACT:
+        return v_rate
+    if code == NONE:
+        return v_o_rate
+    r1 = N * (v_o_rate - d1)
+    if code == HEUN:
+        rj = N * (v_o_rate + p.assumed_delay * r1 - dj)  # input v^j = v_o + T_d d1, eq. (24)
+        return v_o_rate + 0.5 * p.assumed_delay * (r1 + rj)  # eq. (25)
+    n = p.predictor_order
+    rate = v_o_rate + p.predictor_c1 * r1
+    if n >= 2:
+        r2 = N * (r1 - d2)
+        rate += p.predictor_c2 * r2
+        if n >= 3:
+            r3 = N * (r2 - d3)
+            rate += p.predictor_c3 * r3
+            if n >= 4:
+                rate += p.predictor_c4 * N * (r3 - d4)
+    return rate

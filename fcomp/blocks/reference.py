@@ -9,6 +9,7 @@ from fcomp.registry import REFERENCE
 
 STEP, SQUARE = REFERENCE["step"], REFERENCE["square"]
 TRIANGLE, SINE = REFERENCE["triangle"], REFERENCE["sine"]
+RAMP = REFERENCE["ramp"]
 
 
 @njit
@@ -44,3 +45,23 @@ def reference_signal(p, t: float, t_major: float) -> float:
     held = kind == STEP or kind == SQUARE
     return reference(kind, t_major if held else t, p.reference_amplitude, p.reference_start,
                      p.reference_period, p.reference_frequency)
+
+
+@njit(inline=True)
+def next_edge(p, t: float) -> float:
+    """The first instant after t at which r(t) or its slope jumps (inf if none): the step
+    and the start of a ramp at reference.start, the square wave's edges every half period,
+    the triangle's corners at P/4 + k P/2. The event-located method ends a segment there."""
+    kind = p.reference_kind
+    if kind == STEP or kind == RAMP:
+        return p.reference_start if p.reference_start > t else math.inf
+    if kind == SQUARE or kind == TRIANGLE:
+        half = 0.5 * p.reference_period
+        offset = 0.0 if kind == SQUARE else 0.5 * half
+        k = math.floor((t - offset) / half) + 1.0
+        edge = offset + k * half
+        while edge <= t:
+            k += 1.0
+            edge = offset + k * half
+        return edge
+    return math.inf
