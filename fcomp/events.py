@@ -12,7 +12,9 @@ Here every discontinuity of the loop is a *mode*, held constant over a segment:
        (fcomp.blocks.friction.static_level). For none and LuGre, d is the sign of v.
     s  the sign of the compensation and the observer, sgn(v_hat) of eqs. (32)-(35)
        (sgn(v_o) without prediction); for the "exact" predictor s = d.
-    q  the projection of a_hat onto [0, a_max]: free, on the lower bound, on the upper.
+    q  the projection of a_hat onto [0, a_max]: free, on the lower bound, on the upper
+       (with observer.bound_on = "compensation": which branch of the clip of the
+       compensation's a_hat acts, the law itself running free).
 
 Each mode holds while an event function stays >= 0 (rhs_modes returns them):
 
@@ -88,18 +90,21 @@ def rhs_modes(t, t_held, y, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc, d, s, q):
     v_hat, d1, d2, d3, d4, dj = predict_velocity(p, v, v_o, y[W0], y[W1], y[W2], y[W3], y[WH])
     a_raw = y[ZO] - g_value(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
     if q == FREE:
-        a_hat = a_raw
+        a_bound = a_raw
     elif q == LOWER:
-        a_hat = 0.0
+        a_bound = 0.0
     else:
-        a_hat = p.observer_a_max
-    u = u_c + M * a_hat * s if p.observer_compensation else u_c
+        a_bound = p.observer_a_max
+    # projection: a_hat itself is on its bound; clip of the compensation only: the law runs
+    # free and only the compensation uses the bounded value
+    a_hat = a_raw if p.comp_clip else a_bound
+    u = u_c + M * a_bound * s if p.observer_compensation else u_c
     F, dzb = mode_friction(p, Fc, d, v, u, zb)
     stuck = d == 0.0 and can_stick(p.friction_model)
     dx = 0.0 if stuck else v
     dv = 0.0 if stuck else (u - F) / M
     gp = g_prime(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
-    z_rate = gp * (u / M - a_hat * s)  # eq. (32)
+    z_rate = gp * (u / M - a_hat * s) * p.observer_gamma  # eq. (32)
     # event functions: each mode holds while its function is >= 0
     if stuck:
         e_d = static_level(p, Fc) - abs(u)
@@ -115,7 +120,14 @@ def rhs_modes(t, t_held, y, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc, d, s, q):
         e_s = s * v_hat
     else:
         e_s = -abs(v_hat)
-    if not p.projection:
+    if p.comp_clip:  # the compensation's estimate: a_hat, or clipped while a_hat is beyond
+        if q == FREE:
+            e_q = min(a_raw, p.observer_a_max - a_raw) + A_TOL * (1.0 + p.observer_a_max)
+        elif q == LOWER:
+            e_q = -a_raw
+        else:
+            e_q = a_raw - p.observer_a_max
+    elif not p.projection:
         e_q = 1.0
     elif q == FREE:  # (a bound counts as reached a few ulps beyond it, so that the z set
         # on a bound at a release does not read as already beyond it)
@@ -123,7 +135,7 @@ def rhs_modes(t, t_held, y, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc, d, s, q):
     else:  # d a_hat/dt of the free law: dz/dt - g'(v_hat) dv_hat/dt
         rate = z_rate - gp * predictor_rate(p, dv, dv_o, d1, d2, d3, d4, dj)
         e_q = -rate if q == LOWER else rate
-    dz = z_rate if q == FREE else 0.0  # on a bound z is slaved to bound + g(v_hat)
+    dz = z_rate if (q == FREE or p.comp_clip) else 0.0  # projected: z slaved on a bound
     dy = (dx, dv, dzb, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], dz, d1, d2, d3, d4, dj)
     return dy, (r, r_f, u, F, v_hat, a_hat), (e_d, e_s, e_q)
 
@@ -424,6 +436,8 @@ def simulate_events_kernel(p, y0, log):
     if p.projection and (sig[5] <= 0.0 or sig[5] >= p.observer_a_max):
         q = LOWER if sig[5] <= 0.0 else UPPER
         y = _with_z(y, _bound_z(p, q, sig[4]))
+    elif p.comp_clip and (sig[5] < 0.0 or sig[5] > p.observer_a_max):
+        q = LOWER if sig[5] < 0.0 else UPPER
     k1, sig, ev, meas = evaluate(t, t_held, y, p, ht, hv, hdr, hdl, first, last, cap, cur,
                                  init, nx, nv, Fc, d, s, q)
     if q != FREE and ev[2] < 0.0:  # on the bound but driven inward: free from the start
@@ -549,7 +563,7 @@ def simulate_events_kernel(p, y0, log):
                 _store(ht, hv, hdr, hdl, hm, last, cap, t, y, k1, d)
                 while first < last and ht[(first + 1) % cap] < t - keep:
                     first += 1
-            if q != FREE:  # on a bound, z is slaved: z = bound + g(v_hat)
+            if q != FREE and p.projection:  # on a bound, z is slaved: z = bound + g(v_hat)
                 y = _with_z(y, _bound_z(p, q, sig[4]))
             # breakpoints and input edges reached here, and what they propagate
             reached = hit >= 0
@@ -599,7 +613,8 @@ def simulate_events_kernel(p, y0, log):
                     s = -s if s != 0.0 else hint_s
                 elif q == FREE:  # the estimate reaches a bound
                     q = LOWER if sig[5] < 0.5 * p.observer_a_max else UPPER
-                    y = _with_z(y, _bound_z(p, q, sig[4]))
+                    if p.projection:
+                        y = _with_z(y, _bound_z(p, q, sig[4]))
                 else:  # ... or leaves it
                     q = FREE
             if reached:

@@ -22,7 +22,7 @@ import numpy as np
 
 from fcomp.blocks.delay import ring_slots, ring_value
 from fcomp.blocks.friction import coulomb_level, friction_force, lugre_bristle_exact, sgn, LUGRE
-from fcomp.blocks.observer import estimate, observer_rate, projected_z
+from fcomp.blocks.observer import compensation_estimate, estimate, observer_rate, projected_z
 from fcomp.blocks.predictor import predict_velocity
 from fcomp.blocks.reference import reference_filter_rate, reference_signal
 from fcomp.blocks.smith import smith_position, smith_velocity, velocity_model_rate
@@ -87,7 +87,7 @@ def rhs(t, t_major, y, p, x_o, v_o, vm_delayed, xm2_delayed, zb):
     # friction observer, eqs. (32)-(33), and compensation u = u_c + M a_hat sgn(v_hat)
     a_hat = estimate(p, y[ZO], v_hat)
     s_hat = sgn(v_hat)
-    u = u_c + M * a_hat * s_hat if p.observer_compensation else u_c
+    u = u_c + M * compensation_estimate(p, a_hat) * s_hat if p.observer_compensation else u_c
     dzo = observer_rate(p, v_hat, u, a_hat, s_hat)
     # friction on the mass and the plant, eqs. (1)-(2), (68)-(70)
     F, dzb = friction_force(p, t, v, u, zb)

@@ -93,7 +93,8 @@ def _ring_size(p: SimParams) -> int:
 
 
 #: The kernel's parameters. Model choices are registry codes; ``observer_a_max`` is inf
-#: and ``projection`` False when observer.a_max is unset.
+#: when observer.a_max is unset; ``projection`` (a_hat itself kept in [0, a_max]) and
+#: ``comp_clip`` (only the compensation's a_hat clipped) say what the bound acts on.
 FIELDS: tuple[Field, ...] = (
     _param("plant.M"),
     _choice("friction.model"),
@@ -124,7 +125,11 @@ FIELDS: tuple[Field, ...] = (
     _param("observer.compensation", bool),
     Field("observer_a_max", float,
           lambda p: math.inf if p.observer.a_max is None else p.observer.a_max),
-    Field("projection", bool, lambda p: p.observer.a_max is not None),
+    _param("observer.gamma"),
+    Field("projection", bool,
+          lambda p: p.observer.a_max is not None and p.observer.bound_on == "estimate"),
+    Field("comp_clip", bool,
+          lambda p: p.observer.a_max is not None and p.observer.bound_on == "compensation"),
     _choice("predictor.name"),
     _param("predictor.N"),
     Field("predictor_c1", float, lambda p: _coefficients(p)[0]),

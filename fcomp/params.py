@@ -107,6 +107,16 @@ class Observer(BaseModel):
         None, gt=0, allow_inf_nan=False,
         description="projection of a_hat onto [0, a_max] with anti-windup; None = off",
     )
+    bound_on: Literal["estimate", "compensation"] = Field(
+        "estimate",
+        description="what a_max bounds: the estimate itself (projection with anti-windup) or "
+                    "only the estimate used in the compensation (the law runs free)",
+    )
+    gamma: float = Field(
+        1.0, gt=0, allow_inf_nan=False,
+        description="gain multiplying the rate of eq. (32); M reads the law as fed with u "
+                    "instead of u/M (a candidate reading; Lemma 1 holds for 1 only)",
+    )
     a_hat0: float = Field(0.0, allow_inf_nan=False, description="initial estimate [m/s^2]")
 
 

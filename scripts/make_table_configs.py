@@ -10,9 +10,12 @@ from pathlib import Path
 from fcomp.paper import published
 
 ROOT = Path(__file__).resolve().parents[1]
+#: friction model, solver method and step per table: the event-located method at the
+#: largest step at which every run's metrics agree with those at half the step
+#: (bench/step_halving.py; docs/reproduction.md, decision 4)
 SHARED = {
-    2: ("coulomb", 1e-4, "Table 2: velocity predictors under Coulomb friction"),
-    3: ("lugre", 2.5e-5, "Table 3: velocity predictors under LuGre friction"),
+    2: ("coulomb", "rk4_events", 1e-3, "Table 2: velocity predictors under Coulomb friction"),
+    3: ("lugre", "rk4_events", 2.5e-4, "Table 3: velocity predictors under LuGre friction"),
 }
 CASES = """
 [cases.no_friction]
@@ -43,7 +46,7 @@ CASES = """
 
 
 def config(table: int) -> str:
-    friction, step, title = SHARED[table]
+    friction, method, step, title = SHARED[table]
     pub = published(table)
     ks = sorted(pub["k"].dropna().unique())
     lines = [
@@ -66,6 +69,9 @@ def config(table: int) -> str:
         "# 1 % settling band: the frictionless row then settles at 1.21 s (paper 1.18/1.18/1.23),",
         "# with 2 % at 1.03 s (docs/reproduction.md, decision 3)",
         '"metrics.settle_band" = 0.01',
+        "# the event-located method: one answer per cell (metrics at h and h/2 agree to",
+        "# 0.01 s / 0.001 in every run; docs/reproduction.md, decision 4)",
+        f'"solver.method" = "{method}"',
         f'"solver.step" = {step:g}',
         '"solver.horizon" = 40.0',
         CASES,

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy import integrate, signal
 
-from fcomp import ParameterError, simulate
+from fcomp import ParameterError, make_params, simulate
 from fcomp.blocks.friction import lugre_force, lugre_steady_force, lugre_zdot
 
 NO_FRICTION = {"friction.model": "none", "observer.compensation": False}
@@ -153,3 +155,33 @@ def test_projection_keeps_a_hat_in_its_interval_and_recovers():
     assert r.status == "ok"
     assert r["a_hat"].min() >= 0.0 and r["a_hat"].max() <= 2.0
     assert r["a_hat"][-1] > 0.05  # it left the lower bound again
+
+
+def test_adaptation_gain_multiplies_the_rate_of_eq32():
+    """observer.gamma = M is the reading of eq. (32) fed with u instead of u/M: every rate
+    of z is gamma times the law's (the cancellation behind Lemma 1 then no longer holds, so
+    it is a candidate reading of the paper's runs, not an estimator)."""
+    from fcomp.blocks.observer import observer_rate
+    from fcomp.packing import pack
+
+    one, five = (pack(make_params({"observer.gamma": g, "observer.k": 3.0})) for g in (1.0, 5.0))
+    for v_hat, u, a_hat, s in ((0.3, 12.0, 0.5, 1.0), (-0.02, -40.0, 0.9, -1.0), (0.0, 3.0, 0.1, 0.0)):
+        assert observer_rate(five, v_hat, u, a_hat, s) == pytest.approx(
+            5.0 * observer_rate(one, v_hat, u, a_hat, s), rel=1e-15, abs=0.0)
+    assert observer_rate(one, 0.3, 12.0, 0.5, 1.0) == pytest.approx(
+        3.0 * math.tanh(0.3) * (12.0 / 5.0 - 0.5), rel=1e-15)
+
+
+@pytest.mark.parametrize("method", ["rk4", "rk4_events"])
+def test_bound_on_the_compensation_only_leaves_the_law_free(method):
+    """observer.bound_on = "compensation": the estimate of the law may leave [0, a_max]
+    (no anti-windup), where the projection keeps it inside."""
+    base = {"friction.model": "coulomb", "controller.Kp": 4.0, "controller.Kv": 20.0,
+            "reference.filter": False, "predictor.name": "pade1", "observer.k": 5.0,
+            "observer.a_max": 0.94, "solver.method": method, "solver.horizon": 3.0,
+            "measurement.interp": "hermite"}
+    projected = simulate(base)
+    clipped = simulate({**base, "observer.bound_on": "compensation"})
+    assert projected.status == clipped.status == "ok"
+    assert 0.0 <= projected["a_hat"].min() and projected["a_hat"].max() <= 0.94 + 1e-12
+    assert clipped["a_hat"].min() < -1.0  # the unfiltered step kicks the free law down

@@ -63,9 +63,19 @@ def estimate(p, z: float, v_hat: float) -> float:
 
 @njit(inline=True)
 def observer_rate(p, v_hat: float, u: float, a_hat: float, s_hat: float) -> float:
-    """dz/dt = g'(v_hat) (u/M - a_hat sgn(v_hat)), eq. (32) in the form that gives (35)."""
+    """dz/dt = gamma g'(v_hat) (u/M - a_hat sgn(v_hat)), eq. (32) in the form that gives
+    (35); gamma = observer.gamma (1 in the paper)."""
     gp = g_prime(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
-    return gp * (u / p.plant_M - a_hat * s_hat)
+    return gp * (u / p.plant_M - a_hat * s_hat) * p.observer_gamma
+
+
+@njit(inline=True)
+def compensation_estimate(p, a_hat: float) -> float:
+    """The estimate the compensation u = u_c + M a_hat sgn(v_hat) uses: a_hat, or a_hat
+    clipped to [0, a_max] when observer.bound_on = "compensation"."""
+    if p.comp_clip:
+        return min(max(a_hat, 0.0), p.observer_a_max)
+    return a_hat
 
 
 @njit(inline=True)
