@@ -3,11 +3,63 @@
 A reproduction and experiment runner for the closed loop of Odabas and Morgul's paper
 (Figure 1): a mass with friction, delayed measurements, Smith-predictor controllers, a
 generalized Friedland-Park observer and velocity predictors.
+
+``import fcomp`` is cheap: the names below load their modules (numba, pydantic) on first
+use, so that the command line starts without compiling or importing the kernel.
 """
 
-from fcomp.errors import ParameterError
-from fcomp.params import SimParams, make_params
-from fcomp.simulate import SimResult, simulate
+from __future__ import annotations
 
-__version__ = "0.1.0"
-__all__ = ["ParameterError", "SimParams", "SimResult", "make_params", "simulate", "__version__"]
+import importlib
+import sys
+import types
+
+#: Public names and the modules that define them, imported on first access.
+_LAZY = {
+    "ParameterError": "fcomp.errors",
+    "SimParams": "fcomp.params",
+    "make_params": "fcomp.params",
+    "SimResult": "fcomp.simulate",
+    "simulate": "fcomp.simulate",
+}
+
+__all__ = [*_LAZY, "__version__"]
+
+
+def _version() -> str:
+    """The installed distribution's version; pyproject.toml is the one place it is written."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("fcomp")
+    except metadata.PackageNotFoundError:  # a source tree that was never installed
+        return "0+unknown"
+
+
+def __getattr__(name: str):
+    if name == "__version__":  # importlib.metadata costs 40 ms: read when shown
+        value = _version()
+    elif name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+    else:
+        raise AttributeError(f"module 'fcomp' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})
+
+
+class _Package(types.ModuleType):
+    """Importing the submodule fcomp.simulate binds it as the package's attribute
+    ``simulate``; the package keeps the function of that name instead (as it did when the
+    function was imported eagerly), so ``from fcomp import simulate`` is always the function."""
+
+    def __setattr__(self, name: str, value) -> None:
+        if name in _LAZY and isinstance(value, types.ModuleType):
+            return
+        super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package

@@ -3,6 +3,10 @@
 Exit codes: 0 success, 1 some runs failed (or the reproduction check regressed), 2 a usage
 or config error (one line on stderr naming the file and key, never a traceback), 130 when
 interrupted (finished runs are kept; rerun the command to resume).
+
+Only typer and the name registries are imported here: every command imports what it needs
+(numba, pandas, pyarrow, matplotlib) inside itself, so that ``--help`` is instant
+(bench/cli_startup.py measures it; tests/test_cli.py checks the imports).
 """
 
 from __future__ import annotations
@@ -15,18 +19,26 @@ import signal
 import sys
 import warnings
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated, Literal, Optional
 
 import typer
 
-from fcomp import __version__
+import fcomp
+from fcomp.registry import BACKENDS, METRIC_NAMES, REPORT_FORMATS
 
 app = typer.Typer(
     help="Simulate, sweep and reproduce adaptive friction compensation with measurement delay.",
     no_args_is_help=True,
-    add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+    context_settings={"help_option_names": ["-h", "--help"]},
 )
+
+#: Option types with a fixed set of values: help lists them, completion offers them.
+Backend = Literal[BACKENDS]
+ReportFormat = Literal[REPORT_FORMATS]
+Metric = Literal[METRIC_NAMES]
+CONFIG_HELP = "Experiment config: a TOML file, or the name of a shipped one (fcomp configs)."
 
 
 def _fail(message: str, code: int = 2) -> None:
@@ -36,7 +48,7 @@ def _fail(message: str, code: int = 2) -> None:
 
 def _version(value: bool) -> None:
     if value:
-        typer.echo(f"fcomp {__version__}")
+        typer.echo(f"fcomp {fcomp.__version__}")
         raise typer.Exit()
 
 
@@ -64,91 +76,118 @@ def _terminate_as_interrupt():
 
 @app.command()
 def sweep(
-    config: Annotated[Path, typer.Argument(help="Experiment config (TOML).")],
+    config: Annotated[str, typer.Argument(metavar="CONFIG", help=CONFIG_HELP, show_default=False)],
     out: Annotated[Path, typer.Option(help="Results directory.")] = Path("results"),
-    jobs: Annotated[int, typer.Option(help="Parallel workers.")] = 2,
-    backend: Annotated[str, typer.Option(help="loky, threading, sequential or dask.")] = "loky",
+    jobs: Annotated[int, typer.Option(
+        help="Parallel workers, as joblib's n_jobs: -1 all cores, -2 all but one.")] = 2,
+    backend: Annotated[Backend, typer.Option(
+        help="How the runs are spread; auto runs a small sweep in this process.")] = "auto",
     scheduler: Annotated[Optional[str], typer.Option(
         help="Dask scheduler address tcp://HOST:PORT (or $FCOMP_SCHEDULER); "
              "without it --backend dask starts a local cluster.")] = None,
     force: Annotated[bool, typer.Option(help="Rerun runs already done.")] = False,
     timeseries: Annotated[bool, typer.Option(help="Also store every run's time series.")] = False,
-    quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
+    only: Annotated[list[str], typer.Option(
+        "--only", metavar="KEY=VALUE",
+        help="Run only the runs with this case, axis or parameter value; repeatable "
+             "(one key twice: either value).")] = [],
+    set_: Annotated[list[str], typer.Option(
+        "--set", metavar="KEY=VALUE",
+        help="Replace a [base] value for the whole sweep (recorded in the results); "
+             "repeatable.")] = [],
+    dry_run: Annotated[bool, typer.Option(
+        "--dry-run", help="List the runs (labels, what varies, what is done) and exit.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress.")] = False,
+    verbose: Annotated[bool, typer.Option(
+        "--verbose", "-v", help="A line per finished run with its labels and metrics.")] = False,
 ) -> None:
     """Run every simulation of CONFIG and write OUT/<name>/metrics.parquet and table.parquet.
 
-    Example: fcomp sweep configs/table3.toml --out results --jobs 2
+    Progress, the summary and errors go to stderr.
+
+    Example: fcomp sweep table3 --out results --only case=pade1 --dry-run
     """
     from fcomp import config as cfg
+    from fcomp.console import SweepProgress, dry_run as listing
     from fcomp.errors import ParameterError
-    from fcomp.runner import sweep as run_sweep
+    from fcomp.overrides import parse_only, parse_sets
+    from fcomp.runner import plan, sweep as run_sweep
+    from fcomp.selection import select
 
+    if quiet and verbose:
+        _fail("--quiet and --verbose: choose one")
     try:
-        exp = cfg.load(config)
-        with _terminate_as_interrupt(), warnings.catch_warnings():
+        whole = cfg.load(config, base=parse_sets(set_) or None)
+        selection = parse_only(only)
+        exp = select(whole, selection)
+        if dry_run:
+            states = plan(exp, out / exp.name, force, timeseries).states()
+            typer.echo(listing(exp, states, str(out / exp.name), len(whole.runs)))
+            return
+        mode = "off" if quiet else "bar" if sys.stderr.isatty() else "plain"
+        with _terminate_as_interrupt(), warnings.catch_warnings(), \
+                SweepProgress(exp, mode, verbose) as shown:
             # on an interrupt joblib warns that the runs in flight were cancelled; the
             # one-line message below says what happened to them
             warnings.filterwarnings("ignore", message=r".*tasks .*(cancelled|not used)",
                                     category=UserWarning)
-            summary = _with_progress(
-                lambda progress: run_sweep(exp, out, jobs=jobs, backend=backend, force=force,
-                                           timeseries=timeseries, scheduler=scheduler,
-                                           progress=progress), quiet)
+            summary = run_sweep(whole, out, jobs=jobs, backend=backend, force=force,
+                                timeseries=timeseries, scheduler=scheduler,
+                                progress=shown.update, notify=shown.notify, only=selection)
     except ParameterError as exc:
         _fail(str(exc))
     except KeyboardInterrupt:
         _fail("interrupted; finished runs are kept, rerun the same command to resume", 130)
-    measured = f"{summary.remeasured} re-measured (not run), " if summary.remeasured else ""
-    typer.echo(f"{summary.total} runs: {summary.ran} ran, {measured}{summary.skipped} already "
-               f"done, {len(summary.failed)} failed; {summary.wall_time:.1f} s -> {summary.out}")
+    typer.echo(_summary_line(summary, len(whole.runs)), err=True)
     for line in summary.failed:
         typer.echo(f"  failed {line}", err=True)
     if summary.failed:
         raise typer.Exit(1)
 
 
-def _with_progress(fn, quiet: bool):
-    if quiet or not sys.stderr.isatty():
-        return fn(None)
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                               TimeElapsedColumn, TimeRemainingColumn)
-
-    with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  TimeRemainingColumn(), transient=True) as bar:
-        task = bar.add_task("runs", total=None)
-
-        def progress(done: int, total: int, row: dict) -> None:
-            bar.update(task, completed=done, total=total)
-
-        return fn(progress)
+def _summary_line(s, of: int) -> str:
+    """'10 runs: 10 ran, 0 already done, 0 failed; 2.1 s on 2 loky workers -> results/x'."""
+    measured = f"{s.remeasured} re-measured (not run), " if s.remeasured else ""
+    chosen = f" (selected from {of})" if of != s.total else ""
+    how = ("" if not s.backend else " in this process" if s.backend == "sequential"
+           else " on dask" if s.backend == "dask" else f" on {s.workers} {s.backend} workers")
+    return (f"{s.total} runs{chosen}: {s.ran} ran, {measured}{s.skipped} already done, "
+            f"{len(s.failed)} failed; {s.wall_time:.1f} s{how} -> {s.out}")
 
 
 @app.command()
 def report(
-    results: Annotated[Path, typer.Argument(help="A results directory (or one sweep's).")],
-    format: Annotated[str, typer.Option("--format", help="text, markdown, csv or latex.")] = "text",
+    results: Annotated[Path, typer.Argument(
+        metavar="RESULTS", help="A results directory (or one sweep's).")],
+    format: Annotated[ReportFormat, typer.Option("--format", help="Output format.")] = "text",
+    width: Annotated[Optional[int], typer.Option(
+        help="Text: the width to fit (default: the terminal's, $COLUMNS, else 100); "
+             "0 for no limit.")] = None,
 ) -> None:
     """Print every result under RESULTS in the paper's layout, beside the paper's values.
 
     Example: fcomp report results --format markdown
     """
-    from fcomp.errors import ParameterError
-    from fcomp.report import FORMATS, find_results, report as make_report
+    import shutil
 
-    if format not in FORMATS:
-        _fail(f"--format: unknown format {format!r}; allowed: {', '.join(FORMATS)}")
+    from fcomp.errors import ParameterError
+    from fcomp.report import find_results, report as make_report
+
     if not find_results(results):
         _fail(f"{results}: no metrics.parquet found (run fcomp sweep first)")
+    if width is None:
+        width = shutil.get_terminal_size((100, 24)).columns
     try:
-        text = make_report(results, format)
+        text = make_report(results, format, width or None)
     except ParameterError as exc:
         _fail(str(exc))
-    typer.echo(text)
+    typer.echo(text, nl=False)
 
 
 @app.command()
 def check(
-    results: Annotated[Path, typer.Argument(help="Results to check against the paper.")],
+    results: Annotated[Path, typer.Argument(
+        metavar="RESULTS", help="Results to check against the paper.")],
     baseline: Annotated[Optional[Path], typer.Option(
         help="Committed results: fail when a cell inside tolerance there falls outside.")] = None,
     all_cells: Annotated[bool, typer.Option(
@@ -156,7 +195,7 @@ def check(
 ) -> None:
     """Compare every cell with the published tables (tolerance 0.05 s, 0.01 on values).
 
-    Example: fcomp check /tmp/new --baseline results
+    Example: fcomp check new-results --baseline results
     """
     from fcomp.errors import ParameterError
     from fcomp.reproduce import check as run_check
@@ -172,24 +211,40 @@ def check(
 
 @app.command()
 def run(
-    config: Annotated[Optional[Path], typer.Argument(help="Optional config whose [base] to use.")] = None,
-    set_: Annotated[list[str], typer.Option("--set", help="key=value override, repeatable.")] = [],
+    config: Annotated[Optional[str], typer.Argument(
+        metavar="[CONFIG]", help="Optional config (a file or a shipped name) whose [base] to use.",
+        show_default=False)] = None,
+    case: Annotated[Optional[str], typer.Option(
+        help="A [cases] preset of CONFIG; with --set of its axes, one table cell with its "
+             "[[override]] blocks.")] = None,
+    set_: Annotated[list[str], typer.Option(
+        "--set", metavar="KEY=VALUE", help="Parameter override, repeatable.")] = [],
     json_out: Annotated[bool, typer.Option("--json", help="Print metrics as JSON.")] = False,
-    plot: Annotated[Optional[Path], typer.Option(help="Save a PNG of x, u, e, e_v.")] = None,
-    timeseries: Annotated[Optional[Path], typer.Option(help="Save the time series (Parquet).")] = None,
+    plot: Annotated[Optional[Path], typer.Option(
+        help="Save a figure of x, u, e, e_v (.png, .pdf or .svg).")] = None,
+    timeseries: Annotated[Optional[Path], typer.Option(
+        help="Save the time series (.parquet or .csv).")] = None,
 ) -> None:
     """One simulation with overrides; prints its metrics.
 
-    Example: fcomp run --set friction.model=lugre --set observer.k=3 --set solver.step=1e-5
+    Example: fcomp run table2 --case heun --set observer.k=5 --set measurement.delay=0.3
     """
     from fcomp import config as cfg
     from fcomp.errors import ParameterError
     from fcomp.metrics import result_metrics
     from fcomp.overrides import parse_sets
+    from fcomp.plot import check_figure_path, run_figure
+    from fcomp.provenance import provenance
     from fcomp.simulate import simulate
+    from fcomp.store import check_series_path, write_series
 
     try:
-        params, conventions = cfg.single(config, parse_sets(set_))
+        sets = parse_sets(set_)
+        params, conventions = cfg.single(config, sets, case)
+        if timeseries is not None:
+            check_series_path(timeseries)
+        if plot is not None:
+            check_figure_path(plot, "--plot")
     except ParameterError as exc:
         _fail(str(exc))
     for option, path in (("--timeseries", timeseries), ("--plot", plot)):
@@ -205,56 +260,140 @@ def run(
     else:
         for k, v in out.items():
             typer.echo(f"{k:>14}: {v:.6g}" if isinstance(v, float) else f"{k:>14}: {v}")
+    title = ", ".join([config or "defaults", *([f"case {case}"] if case else []),
+                       *(f"{k} = {v}" for k, v in sets.items())])
     try:
         if timeseries is not None:
-            result.to_pandas().to_parquet(timeseries)
+            write_series(timeseries, result.data, {"run": title, "provenance": provenance(),
+                                                   "params": params.model_dump(mode="json")})
         if plot is not None:
-            _plot_run(result, plot)
+            run_figure(result, plot, title)
     except (OSError, ValueError) as exc:
         _fail(f"cannot write output: {exc}")
     if result.status != "ok":
         raise typer.Exit(1)
 
 
-def _plot_run(result, path: Path) -> None:
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(7.5, 8), layout="constrained")
-    axes = fig.subplots(4, 1, sharex=True)
-    axes[0].plot(result.t, result["r"], "k--", lw=0.8, label="r")
-    axes[0].plot(result.t, result["x"], label="x")
-    axes[0].plot(result.t, result["x_o"], label="x_o")
-    axes[1].plot(result.t, result["u"], label="u")
-    axes[2].plot(result.t, result["e"], label="e = a_c - a_hat")
-    axes[3].plot(result.t, result["e_v"], label="e_v = v - v_hat")
-    for ax in axes:
-        ax.legend(fontsize=7)
-        ax.grid(True, alpha=0.3)
-    axes[-1].set_xlabel("t [s]")
-    fig.savefig(path, dpi=110)
-
-
 @app.command("plot")
 def plot_cmd(
-    config: Annotated[Path, typer.Argument(help="A plot config (configs/fig*.toml).")],
-    out: Annotated[Optional[Path], typer.Option(help="PNG path; default results/<name>.png")] = None,
+    source: Annotated[str, typer.Argument(
+        metavar="CONFIG|RESULTS",
+        help="A plot config (a file or a shipped name, fig6 ... fig9), or a sweep's results "
+             "directory RESULTS/NAME to draw its metrics.", show_default=False)],
+    out: Annotated[Optional[Path], typer.Option(
+        help="Figure file (.png, .pdf or .svg); default results/<name>.png for a config, "
+             "RESULTS/NAME/<metric>-<x>.png for results.")] = None,
+    metric: Annotated[Optional[Metric], typer.Option(help="Results: the metric to draw.")] = None,
+    x: Annotated[Optional[str], typer.Option(
+        "--x", help="Results: the parameter (or case) on the x axis.")] = None,
+    y: Annotated[Optional[str], typer.Option(
+        "--y", help="Results: a second parameter; draws a heat map.")] = None,
+    hue: Annotated[Optional[str], typer.Option(
+        help="Results: one line per value of this parameter (or case).")] = None,
+    only: Annotated[list[str], typer.Option(
+        "--only", metavar="KEY=VALUE", help="Results: only the runs with this value; repeatable.")] = [],
 ) -> None:
-    """Redraw a figure (the paper's Figures 6-9) from a plot config as a PNG.
+    """Draw a figure: a plot config's runs (the paper's Figures 6-9), or a metric of a
+    finished sweep against its parameters, without simulating again.
 
-    Example: fcomp plot configs/fig6.toml --out results/fig6.png
+    Example: fcomp plot results/table2 --metric settling_time --x measurement.delay --hue case
     """
-    from fcomp import config as cfg
     from fcomp.errors import ParameterError
-    from fcomp.plot import figure
 
     try:
-        exp = cfg.load(config)
-        path = figure(exp, out or Path("results") / f"{exp.name}.png")
+        target = Path(source)
+        if (target / "metrics.parquet").is_file() or target.suffix == ".parquet":
+            from fcomp.overrides import parse_only
+            from fcomp.sweep_plot import metric_figure, only_rows, read_metrics
+
+            if metric is None or x is None:
+                _fail(f"{source}: a results directory: give --metric and --x")
+            df, meta, where = read_metrics(target)
+            df = only_rows(df, parse_only(only))
+            path = metric_figure(df, meta, metric, x, out or where / f"{metric}-{x}.png",
+                                 hue=hue, y=y)
+        else:
+            from fcomp import config as cfg
+            from fcomp.plot import figure
+
+            for option, value in (("--metric", metric), ("--x", x), ("--y", y),
+                                  ("--hue", hue), ("--only", only)):
+                if value:
+                    _fail(f"{option}: draws a sweep's results; {source} is not a results "
+                          "directory (RESULTS/NAME with a metrics.parquet)")
+            exp = cfg.load(source)
+            path = figure(exp, out or Path("results") / f"{exp.name}.png")
     except ParameterError as exc:
         _fail(str(exc))
     except (OSError, ValueError) as exc:
         _fail(f"cannot write the figure: {exc}")
     typer.echo(f"wrote {path}")
+
+
+@app.command("clean")
+def clean_cmd(
+    results: Annotated[Path, typer.Argument(
+        metavar="RESULTS", help="A results directory (or one sweep's).")],
+    keep: Annotated[list[str], typer.Option(
+        "--keep", metavar="CONFIG",
+        help="Also keep the runs of this config (a file or a shipped name); repeatable.")] = [],
+    delete: Annotated[bool, typer.Option(
+        "--delete", help="Remove the files listed (without it, only list them).")] = False,
+) -> None:
+    """List (or --delete) the per-run files of runs that no sweep refers to: those not in
+    a sweep's metrics.parquet, nor among the runs of a --keep config (older configs or
+    fcomp versions, whose runs are never reused).
+
+    Example: fcomp clean results --delete
+    """
+    from fcomp import config as cfg
+    from fcomp import store
+    from fcomp.errors import ParameterError
+    from fcomp.report import find_results
+
+    found = find_results(results)
+    if not found:
+        _fail(f"{results}: no metrics.parquet found (run fcomp sweep first)")
+    try:
+        kept = {r.run_hash for c in keep for r in cfg.load(c).runs}
+        total_files = total_bytes = 0
+        for table in found:
+            out = table.parent
+            with store.locked(out):
+                old = store.unreferenced(out, store.referenced(out) | kept)
+                size = sum(p.stat().st_size for p in old)
+                if delete:
+                    store.remove(old)
+                else:
+                    for p in old:
+                        typer.echo(str(p))
+            total_files += len(old)
+            total_bytes += size
+    except ParameterError as exc:
+        _fail(str(exc))
+    what = "removed" if delete else "not referenced (--delete removes them)"
+    typer.echo(f"{total_files} files, {total_bytes / 1e6:.1f} MB, {what}", err=True)
+
+
+@app.command("configs")
+def configs_cmd() -> None:
+    """List the configs shipped with fcomp: their names (for sweep, run and plot) and
+    descriptions.
+
+    Example: fcomp configs
+    """
+    import tomllib
+
+    from fcomp.config import shipped
+
+    known = shipped()
+    width = max(map(len, known))
+    for name, path in known.items():
+        try:
+            description = tomllib.loads(path.read_text(encoding="utf-8")).get("description", "")
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+            description = f"(unreadable: {exc})"
+        typer.echo(f"{name:<{width}}  {description}")
 
 
 if __name__ == "__main__":  # pragma: no cover

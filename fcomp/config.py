@@ -16,6 +16,10 @@ A config (docs/configs.md has the full format and a worked example) holds
 A run's ``metrics.*`` values are its metric conventions, kept apart from its simulation
 parameters (fcomp.params): they are not part of the run's identity.
 
+The configs shipped with fcomp (the top-level configs/ folder, installed as the package
+``fcomp.configs``) can be named instead of given as a path: :func:`resolve` turns
+``table3`` into the installed table3.toml, :func:`shipped` lists them.
+
 Every problem raises :class:`fcomp.errors.ParameterError` with one line naming the file and
 the key.
 """
@@ -32,9 +36,10 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from fcomp.errors import ParameterError, lower_first, nearest
-from fcomp.params import (Metrics, SimParams, field_names, flatten, make_metrics, make_params,
+from fcomp.params import (Metrics, SimParams, field_names, make_metrics, make_params,
                           run_hash, split_metrics)
 from fcomp.registry import METRIC_NAMES
+from fcomp.relevance import acting
 from fcomp.table import CASE, TableLayout, check_cells
 
 
@@ -42,6 +47,18 @@ class Override(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
     where: dict[str, Any]
     set: dict[str, Any]
+
+
+class Mark(BaseModel):
+    """A value marked on a figure: ``panel``'s signal of the run(s) matching ``where`` (axis
+    values) at each instant of ``at``, labelled ``name`` (matplotlib mathtext, x_{ss} say)
+    with the sign of the value as superscript."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    where: dict[str, Any]
+    panel: str
+    name: str
+    at: tuple[float, ...] = Field(min_length=1)
 
 
 class PlotSpec(BaseModel):
@@ -53,6 +70,7 @@ class PlotSpec(BaseModel):
     t_max: float | None = Field(None, gt=0)
     title: str = ""
     legend: tuple[str, ...] = ()  # parameter names shown in the legend
+    mark: tuple[Mark, ...] = ()
 
 
 class ConfigFile(BaseModel):
@@ -99,11 +117,43 @@ class Experiment:
         return seen
 
 
+def shipped() -> dict[str, Path]:
+    """The configs shipped with fcomp, by name: ``table3``, ``sweeps/sensitivity``, ..."""
+    from importlib import resources
+
+    root = Path(str(resources.files("fcomp.configs")))
+    return {p.relative_to(root).with_suffix("").as_posix(): p
+            for p in sorted(root.rglob("*.toml"))}
+
+
+def resolve(config: str | Path) -> Path:
+    """The file of a config given as a path, or as the name of a shipped config (its path
+    below configs/ without .toml, or its file name when that is unique). An existing file
+    wins over a shipped name."""
+    path = Path(config)
+    if path.is_file():
+        return path
+    known = shipped()
+    name = path.as_posix().removesuffix(".toml")
+    if name in known:
+        return known[name]
+    by_stem = [p for n, p in known.items() if n.rsplit("/", 1)[-1] == name]
+    if len(by_stem) == 1:
+        return by_stem[0]
+    if path.exists():
+        raise ParameterError(f"{config}: not a config file (a directory?)")
+    raise ParameterError(
+        f"{config}: no such config file, and no shipped config of that name; shipped: "
+        f"{', '.join(known)} (fcomp configs lists them)"
+    )
+
+
 def load(path: str | Path, base: dict[str, Any] | None = None) -> Experiment:
     """Read, validate and expand a TOML experiment config. ``base``: dotted parameter names
     whose values replace (or join) the config's [base], for a variant of the same
-    experiment (another solver step, say); the stored config text says so in a comment."""
-    path = Path(path)
+    experiment (another solver step, say); the stored config text says so in a comment.
+    ``path`` may name a shipped config (:func:`resolve`)."""
+    path = resolve(path)
     where = str(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -119,6 +169,15 @@ def load(path: str | Path, base: dict[str, Any] | None = None) -> Experiment:
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{where}: TOML syntax error: {exc}") from None
     if base:
+        blocks = raw.get("sweep", [])
+        axes = {a for b in ([blocks] if isinstance(blocks, dict) else blocks)
+                if isinstance(b, dict) for a in b}
+        for key in base:
+            if key in axes:
+                raise ParameterError(
+                    f"{where}: {key}: is a sweep axis, whose values would replace a [base] "
+                    f"value; pick them with --only {key}=VALUE instead"
+                )
         raw["base"] = {**raw.get("base", {}), **base}
         text += f"\n# [base] replaced by config.load(base=...): {json.dumps(base)}\n"
     return from_dict(raw, source=text, where=where)
@@ -189,6 +248,23 @@ def _check_names(keys: list[str], where: str, context: str, axis: bool = False) 
             raise ParameterError(f"{where}: {context}: unknown key '{key}'{nearest(key, valid)}")
 
 
+def _compose(base: dict[str, Any], cases: dict[str, dict[str, Any]],
+             overrides: list[tuple[dict[str, Any], dict[str, Any]]],
+             labels: dict[str, Any]) -> tuple[dict[str, Any], list[int]]:
+    """The dotted parameters of the run at ``labels`` (axis values, the case among them),
+    in the order of precedence: [base], the case preset, the axis values, the matching
+    [[override]] blocks in file order; and the indices of the blocks that matched."""
+    flat = dict(base)
+    if CASE in labels:
+        flat.update(cases[labels[CASE]])
+    flat.update({k: v for k, v in labels.items() if k != CASE})
+    matched = [i for i, (cond, _) in enumerate(overrides)
+               if all(labels.get(k, _MISSING) == v for k, v in cond.items())]
+    for i in matched:
+        flat.update(overrides[i][1])
+    return flat, matched
+
+
 def _expand(spec: ConfigFile, where: str) -> list[Run]:
     base = _flat_keys(spec.base)
     _check_names(list(base), where, "base")
@@ -224,20 +300,14 @@ def _expand(spec: ConfigFile, where: str) -> list[Run]:
                     )
         for values in itertools.product(*(block[a] for a in axes)):
             labels = dict(zip(axes, values))
-            flat = dict(base)
-            if CASE in labels:
-                case = labels[CASE]
-                if case not in cases:
-                    raise ParameterError(
-                        f"{where}: sweep[{b}].case: unknown case {case!r}; "
-                        f"allowed: {', '.join(cases) or '(none defined in [cases])'}"
-                    )
-                flat.update(cases[case])
-            flat.update({k: v for k, v in labels.items() if k != CASE})
-            for i, (cond, sets) in enumerate(overrides):
-                if all(labels.get(k, _MISSING) == v for k, v in cond.items()):
-                    flat.update(sets)
-                    used[i] += 1
+            if CASE in labels and labels[CASE] not in cases:
+                raise ParameterError(
+                    f"{where}: sweep[{b}].case: unknown case {labels[CASE]!r}; "
+                    f"allowed: {', '.join(cases) or '(none defined in [cases])'}"
+                )
+            flat, matched = _compose(base, cases, overrides, labels)
+            for i in matched:
+                used[i] += 1
             label_text = ", ".join(f"{k}={v}" for k, v in labels.items())
             source = f"{where}: run [{label_text}]"
             sim, met = split_metrics(flat)
@@ -255,25 +325,41 @@ def _expand(spec: ConfigFile, where: str) -> list[Run]:
     for i, n in enumerate(used):
         if n == 0:
             raise ParameterError(f"{where}: override[{i}].where: matches no run of the sweep")
-    check_cells(((r.labels, flatten(r.params)) for r in runs), spec.table, where)
+    check_cells(((r.labels, acting(r.params)) for r in runs), spec.table, where)
     return runs
 
 
 _MISSING = object()
 
 
-def single(path: str | Path | None, sets: dict[str, Any]) -> tuple[SimParams, Metrics]:
+def single(path: str | Path | None, sets: dict[str, Any],
+           case: str | None = None) -> tuple[SimParams, Metrics]:
     """Parameters and metric conventions of ``fcomp run``: the config's [base] (if any)
-    plus dotted overrides (fcomp.overrides.parse_sets)."""
-    flat: dict[str, Any] = {}
-    where = "--set"
-    if path is not None:
+    plus dotted overrides (fcomp.overrides.parse_sets).
+
+    With a config, ``case`` picks a [cases] preset and the ``sets`` that name a sweep axis
+    act as that axis's value, so that the run is the config's table cell with its
+    [[override]] blocks applied (the cell need not be one the config sweeps); the other
+    ``sets`` have the last word, over the case and the overrides."""
+    if path is None:
+        if case is not None:
+            raise ParameterError("--case: needs a config that defines [cases]")
+        flat, where = dict(sets), "--set"
+    else:
         exp = load(path)
-        flat.update(_flat_keys(exp.spec.base))
-        where = f"{path} with --set" if sets else str(path)
-    flat.update(sets)
+        where = f"{exp.path} with --set" if sets else exp.path
+        cases = {name: _flat_keys(c) for name, c in exp.spec.cases.items()}
+        if case is not None and case not in cases:
+            raise ParameterError(f"{exp.path}: --case: unknown case {case!r}; "
+                                 f"allowed: {', '.join(cases) or '(none defined in [cases])'}")
+        axes = set(exp.axes)
+        labels = ({CASE: case} if case is not None else {}) | {
+            k: v for k, v in sets.items() if k in axes}
+        overrides = [(o.where, _flat_keys(o.set)) for o in exp.spec.override]
+        flat, _ = _compose(_flat_keys(exp.spec.base), cases, overrides, labels)
+        flat.update({k: v for k, v in sets.items() if k not in axes})
     sim, met = split_metrics(flat)
     return make_params(sim, source=where), make_metrics(met, source=where)
 
 
-__all__ = ["Experiment", "Run", "load", "from_dict", "single"]
+__all__ = ["Experiment", "Run", "load", "from_dict", "single", "resolve", "shipped"]

@@ -34,6 +34,18 @@ import numpy as np
 from fcomp.params import Metrics, SimParams
 from fcomp.registry import METRIC_NAMES
 
+#: Axis labels of the metrics, with their units (figures of sweeps, fcomp.sweep_plot).
+METRIC_LABELS = {
+    "rise_time": "rise time [s]",
+    "settling_time": "settling time [s]",
+    "steady_state": "steady state y_ss [m]",
+    "overshoot": "overshoot [%]",
+    "peak": "peak [m]",
+    "peak_time": "peak time [s]",
+    "iae": "IAE, integral of |r - x| [m s]",
+    "final_abs_e": "final |e| [m/s²]",
+}
+
 #: The log columns a measurement needs: the response x or x_o, r and x for the IAE, e for
 #: the final estimation error. fcomp.store keeps them for every run (its "response").
 RESPONSE_COLUMNS = ("t", "r", "x", "x_o", "e")

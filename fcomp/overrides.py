@@ -1,5 +1,6 @@
-"""``key=value`` overrides from the command line (``--set``): the value is read as a TOML
-value (``0.2``, ``true``, ``[0.1, 0.2]``, ``"pade1"``), a bare word as a name (``lugre``)."""
+"""``key=value`` items of the command line: overrides (``--set``) and run selections
+(``--only``). The value is read as a TOML value (``0.2``, ``true``, ``[0.1, 0.2]``,
+``"pade1"``), a bare word as a name (``lugre``)."""
 
 from __future__ import annotations
 
@@ -31,4 +32,17 @@ def parse_sets(items: list[str], option: str = "--set") -> dict[str, Any]:
         if key not in valid:
             raise ParameterError(f"{option} {key}: unknown key '{key}'{nearest(key, valid)}")
         out[key] = parse_value(value.strip())
+    return out
+
+
+def parse_only(items: list[str], option: str = "--only") -> dict[str, list[Any]]:
+    """Selections from ``key=value`` items: key -> the values asked for (a key given twice
+    selects either value). The keys are checked by fcomp.config.select, which knows the
+    sweep's axes."""
+    out: dict[str, list[Any]] = {}
+    for item in items:
+        if "=" not in item:
+            raise ParameterError(f"{option} {item!r}: expected key=value (case=pade1, say)")
+        key, value = item.split("=", 1)
+        out.setdefault(key.strip(), []).append(parse_value(value.strip()))
     return out

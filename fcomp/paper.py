@@ -20,6 +20,17 @@ CASE_LABELS = {
     "pade1": "1st order Pade inverse",
     "heun": "Heun's method",
     "pade2": "2nd order Pade inverse",
+    "compensation": "Friction cancellation",
+}
+
+#: The velocity predictors as the paper names them in its figures and tables.
+PREDICTOR_LABELS = {
+    "exact": "exactly known v(t)",
+    "none": "without prediction",
+    "euler": "Euler approximation",
+    "pade1": "1st order Pade inverse",
+    "heun": "Heun's method",
+    "pade2": "2nd order Pade inverse",
 }
 
 #: Tolerances of the reproduction check: seconds on times, absolute on values.

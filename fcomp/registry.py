@@ -99,3 +99,10 @@ METRIC_NAMES = (
     "iae",
     "final_abs_e",
 )
+
+#: How a sweep runs its simulations (fcomp.runner): ``auto`` picks ``sequential`` (in one
+#: process, no worker start-up) or ``loky`` from the sweep's expected cost.
+BACKENDS = ("auto", "loky", "threading", "sequential", "dask")
+
+#: The formats of ``fcomp report`` (fcomp.report).
+REPORT_FORMATS = ("text", "markdown", "csv", "latex")

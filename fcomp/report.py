@@ -1,26 +1,45 @@
 """Paper-style tables from sweep results, with the published values beside ours.
 
-Formatting only: the numbers come from metrics.parquet (fcomp.store); the published ones
-from fcomp.paper. The layout follows the paper: a row per (case, k), the cases in config
-order ("No friction exists", "No friction cancellation", then the six cases per gain), and a
-column per metric and T_d.
+Formatting only: the numbers come from metrics.parquet (fcomp.store), the cells from
+fcomp.table (``cells``: one row per table cell, ours beside the paper's), the published
+values from fcomp.paper. The rows follow the paper: a row per (case, k) in config order,
+a column per value of the config's column axis (T_d for the paper's tables).
+
+- ``text`` and ``markdown``: one table per metric, each cell ``ours (paper difference)``;
+  ✓ marks a cell within the reproduction tolerance, and the paper's footnote mark (*, •,
+  †) follows our value where the cell used a reduced N. Text tables fit a width (the
+  terminal's): row names wrap inside their column and, when even that is too wide, the
+  columns are split over several tables; a row is never broken across lines.
+- ``latex``: pandas' Styler with booktabs rules and the metrics as grouped column heads.
+- ``csv``: the long form, one line per cell (result, row, row axes, column, metric, ours,
+  paper, diff, within, marker, N, status).
 """
 
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
 from fcomp import store
-from fcomp.paper import published
-from fcomp.table import TableLayout, cells, wide
+from fcomp.paper import TOLERANCE, published
+from fcomp.registry import REPORT_FORMATS as FORMATS
+from fcomp.table import TableLayout, axis_label, cells
 
-FORMATS = ("text", "markdown", "csv", "latex")
 METRIC_LABELS = {"rise_time": "Rise time (s)", "settling_time": "Settling time (s)",
                  "steady_state": "Steady state"}
+
+#: The mark of a cell within tolerance of the paper.
+WITHIN = "✓"
+
+#: The derivative-filter coefficient N of the paper's tables unless a footnote says other.
+PAPER_N = 100.0
+
+#: Narrowest a wrapped row-name column gets, in characters.
+MIN_ROW_WIDTH = 24
 
 
 def result_cells(df: pd.DataFrame, layout: TableLayout, paper_table: int | None) -> pd.DataFrame:
@@ -36,65 +55,165 @@ def find_results(root: Path) -> list[Path]:
     return sorted(root.glob("*/metrics.parquet"))
 
 
-def render(long: pd.DataFrame, layout: TableLayout, fmt: str, title: str) -> str:
-    """A table in text, markdown, csv or latex."""
-    has_paper = long["paper"].notna().any()
-    columns = sorted(long["column"].unique())
-    short = {"rise_time": "rise", "settling_time": "settling", "steady_state": "steady"}
-    header = ["Row"] + [f"{short.get(m, m)} T_d={c:g}" for m in layout.metrics
-                        for c in columns]
-    rows = []
-    for row, part in long.groupby("row", sort=False):
-        line = [row]
-        for m in layout.metrics:
-            for c in columns:
-                hit = part[(part["metric"] == m) & (part["column"] == c)]
-                line.append(_cell(hit, has_paper))
-        rows.append(line)
-    if fmt == "markdown":
-        lines = [f"### {title}", "", "| " + " | ".join(header) + " |",
-                 "|" + "---|" * len(header)]
-        lines += ["| " + " | ".join(r) + " |" for r in rows]
-        return "\n".join(lines) + "\n"
-    if fmt == "latex":
-        lines = [f"% {title}", "\\begin{tabular}{l" + "r" * (len(header) - 1) + "}",
-                 " & ".join(_tex(h) for h in header) + " \\\\ \\hline"]
-        lines += [" & ".join(_tex(c) for c in r) + " \\\\" for r in rows]
-        lines.append("\\end{tabular}")
-        return "\n".join(lines) + "\n"
-    return _rich_text(title, header, rows)
+def number(value: float, signed: bool = False) -> str:
+    """Two decimals, never -0.00: a value that rounds to zero is 0.00 (+0.00 signed)."""
+    if math.isnan(value):
+        return "—"
+    if round(value, 2) == 0:
+        value = 0.0
+    return f"{value:+.2f}" if signed else f"{value:.2f}"
 
 
-def _cell(hit: pd.DataFrame, has_paper: bool) -> str:
-    if hit.empty:
+def footnotes(paper_table: int | None) -> dict[float, str]:
+    """The paper's footnote mark of each reduced N in Table ``paper_table`` (Table 2: * is
+    N = 1; Table 3: * N = 10, • N = 1, † N = 0.3)."""
+    if not paper_table:
+        return {}
+    pub = published(paper_table)
+    marked = pub[pub["marker"].notna() & (pub["marker"] != "")]
+    return {float(n): str(m) for n, m in zip(marked["N"], marked["marker"])}
+
+
+def _mark(rec: Any, marks: dict[float, str]) -> str:
+    n = rec["N"]
+    if n is None or (isinstance(n, float) and math.isnan(n)) or float(n) == PAPER_N or not marks:
         return ""
-    rec = hit.iloc[0]
+    return marks.get(float(n), f"[N={float(n):g}]")
+
+
+def cell_parts(rec: Any, has_paper: bool, marks: dict[float, str]) -> tuple[str, ...]:
+    """The parts of a cell: (ours, N mark, paper, difference, within mark), or (status,)
+    for a run that did not end ok."""
     if rec["status"] != "ok":
-        return str(rec["status"])
-    ours = "—" if math.isnan(rec["ours"]) else f"{rec['ours']:.2f}"
+        return (str(rec["status"]),)
+    ours, mark = number(rec["ours"]), _mark(rec, marks)
     if not has_paper or math.isnan(rec["paper"]):
-        return ours
-    diff = "" if math.isnan(rec["diff"]) else f" {rec['diff']:+.2f}"
-    return f"{ours} ({rec['paper']:.2f}{diff})"
+        return (ours, mark, "", "", "")
+    diff = "" if math.isnan(rec["diff"]) else number(rec["diff"], signed=True)
+    return (ours, mark, number(rec["paper"]), diff, WITHIN if rec["within"] else "")
 
 
-def _tex(text: str) -> str:
-    return text.replace("_", "\\_").replace("%", "\\%").replace("—", "--")
+def aligned(column: list[tuple[str, ...]]) -> list[str]:
+    """The cells of one column as text whose parts line up: '0.57  (0.57 +0.00) ✓',
+    '8.20• (2.28 +5.92)  ', 'diverged'."""
+    full = [c for c in column if len(c) == 5]
+    w = [max((len(c[i]) for c in full), default=0) for i in range(5)]
+    out = []
+    for c in column:
+        if len(c) != 5:
+            out.append(c[0])
+            continue
+        ours, mark, paper, diff, within = c
+        text = f"{ours:>{w[0]}}{mark:<{w[1]}}"
+        if w[2]:
+            text += f" ({paper:>{w[2]}}" + (f" {diff:>{w[3]}}" if w[3] else "") + ")"
+        if w[4]:
+            text += f" {within:<{w[4]}}"
+        out.append(text)
+    return out
 
 
-def _rich_text(title: str, header: list[str], rows: list[list[str]]) -> str:
+def cell_text(rec: Any, has_paper: bool, marks: dict[float, str]) -> str:
+    """One cell alone, as :func:`aligned` writes it."""
+    return aligned([cell_parts(rec, has_paper, marks)])[0].rstrip()
+
+
+def grid(long: pd.DataFrame, metric: str, marks: dict[float, str],
+         text=None) -> tuple[list[str], list[float], list[list[str]]]:
+    """(row names, column values, cell texts) of one metric's table; ``text(rec,
+    has_paper, marks)`` formats a cell, by default with the parts of a column aligned."""
+    has_paper = bool(long["paper"].notna().any())
+    part = long[long["metric"] == metric]
+    columns = sorted(part["column"].unique())
+    rows = list(dict.fromkeys(part["row"]))
+    index = {(r, c): rec for r, c, rec in zip(part["row"], part["column"],
+                                              part.to_dict("records"))}
+    if text is not None:
+        body = [[text(index[(r, c)], has_paper, marks) if (r, c) in index else ""
+                 for c in columns] for r in rows]
+        return rows, columns, body
+    by_column = [aligned([cell_parts(index[(r, c)], has_paper, marks) if (r, c) in index
+                          else ("",) for r in rows]) for c in columns]
+    return rows, columns, [list(cells_of_row) for cells_of_row in zip(*by_column)]
+
+
+def _legend(long: pd.DataFrame, marks: dict[float, str]) -> str:
+    parts = []
+    if long["paper"].notna().any():
+        tol = ", ".join(f"{v:g}" + (" s" if k.endswith("_time") else "")
+                        for k, v in TOLERANCE.items())
+        parts.append(f"cells: ours (paper difference); {WITHIN} within tolerance "
+                     f"(rise, settling, steady state: {tol})")
+    used = {m for n, m in marks.items() if n in set(long["N"].dropna().astype(float))}
+    if used:
+        parts.append("N = 100 except " + ", ".join(
+            f"{m} N = {n:g}" for n, m in marks.items() if m in used) + " (the paper's footnotes)")
+    return "; ".join(parts)
+
+
+def render(long: pd.DataFrame, layout: TableLayout, fmt: str, title: str,
+           width: int | None = None, paper_table: int | None = None) -> str:
+    """A result's tables in text (``width``: the terminal's, None for no limit), markdown
+    or latex."""
+    marks = footnotes(paper_table)
+    head = axis_label(layout.columns)
+    if fmt == "latex":
+        return _latex(long, layout, title, marks)
+    legend = _legend(long, marks)
+    out = []
+    for metric in layout.metrics:
+        rows, columns, body = grid(long, metric, marks,
+                                   text=cell_text if fmt == "markdown" else None)
+        header = [f"{head} = {c:g}" for c in columns]
+        name = METRIC_LABELS.get(metric, metric)
+        if fmt == "markdown":
+            out += [f"#### {name}", "", "| Row | " + " | ".join(header) + " |",
+                    "|---|" + "---|" * len(header)]
+            out += ["| " + " | ".join([r, *b]) + " |" for r, b in zip(rows, body)]
+            out.append("")
+        else:
+            out.append(_text_tables(name, rows, header, body, width))
+    top = [f"### {title}", ""] if fmt == "markdown" else [textwrap.fill(title, width or 10_000)]
+    tail = [textwrap.fill(legend, width) if legend and width and fmt == "text" else legend] \
+        if legend else []
+    return "\n".join(top + ([""] if fmt != "markdown" else []) + out + tail) + "\n"
+
+
+def _text_tables(name: str, rows: list[str], header: list[str], body: list[list[str]],
+                 width: int | None) -> str:
+    """One metric's table in plain text, in as many column chunks as ``width`` needs."""
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=title, show_lines=False, box=None, padding=(0, 1))
-    for h in header:
-        table.add_column(h, justify="left" if h == "Row" else "right", no_wrap=True)
-    for r in rows:
-        table.add_row(*r)
-    width = sum(max(len(h), *(len(r[i]) for r in rows)) + 2 for i, h in enumerate(header))
-    console = Console(width=max(80, width + 4), record=True, file=_Null())
-    console.print(table)
-    return console.export_text()
+    pad = 2  # one space either side of a column
+    cols = [max(len(h), *(len(b[j]) for b in body)) for j, h in enumerate(header)]
+    natural = max(len("Row"), *(len(r) for r in rows))
+    limit = width or 10_000
+    # as many value columns per table as fit beside row names wrapped to MIN_ROW_WIDTH,
+    # spread evenly over the tables; the row names then take the width that is left
+    fit = max(1, (limit - min(natural, MIN_ROW_WIDTH) - pad) // (max(cols) + pad))
+    n_tables = -(-len(cols) // fit)
+    per = -(-len(cols) // n_tables)
+    chunks = [list(range(i, min(i + per, len(cols)))) for i in range(0, len(cols), per)]
+    row_w = min(natural, max(MIN_ROW_WIDTH, limit - pad - per * (max(cols) + pad)))
+    parts = []
+    console = Console(width=max(limit, row_w + max(cols) + 3 * pad), record=True,
+                      file=_Null(), color_system=None)
+    for chunk in chunks:
+        span = f"{chunk[0] + 1}" if len(chunk) == 1 else f"{chunk[0] + 1}-{chunk[-1] + 1}"
+        more = f" (column{'s' if len(chunk) > 1 else ''} {span} of {len(cols)})" \
+            if len(chunks) > 1 else ""
+        table = Table(title=f"{name}{more}", title_justify="left", box=None,
+                      padding=(0, 1), show_edge=False)
+        table.add_column("Row", justify="left", width=row_w, overflow="fold")
+        for j in chunk:  # the cells are padded to one width (cell_text), so left-aligned
+            table.add_column(header[j], justify="left", no_wrap=True, min_width=cols[j])
+        for r, b in zip(rows, body):
+            table.add_row(r, *(b[j] for j in chunk))
+        console.print(table)
+    text = console.export_text()
+    parts.append("\n".join(line.rstrip() for line in text.splitlines()))
+    return "\n".join(parts) + "\n"
 
 
 class _Null:
@@ -105,28 +224,79 @@ class _Null:
         pass
 
 
-def report(root: Path, fmt: str = "text") -> str:
-    """The report of every result under ``root`` (csv: one wide table, a row per table row
-    of every result, with ours, the paper's value and the difference per cell)."""
+def _tex_cell(rec: Any, has_paper: bool, marks: dict[float, str]) -> str:
+    """A cell for LaTeX: ours in bold when within tolerance, the paper's value and the
+    difference beside it, the N mark as a superscript."""
+    if rec["status"] != "ok":
+        return str(rec["status"])
+    mark = _mark(rec, marks)
+    tex_mark = {"*": "$^{*}$", "•": "$^{\\bullet}$", "†": "$^{\\dagger}$"}.get(
+        mark, f"$^{{\\mathrm{{{mark}}}}}$" if mark else "")
+    ours = number(rec["ours"]).replace("—", "--")
+    ours = f"\\textbf{{{ours}}}" if rec["within"] else ours
+    if not has_paper or math.isnan(rec["paper"]):
+        return ours + tex_mark
+    diff = "" if math.isnan(rec["diff"]) else f" {number(rec['diff'], signed=True)}"
+    return f"{ours}{tex_mark} ({number(rec['paper'])}{diff})"
+
+
+def _latex(long: pd.DataFrame, layout: TableLayout, title: str,
+           marks: dict[float, str]) -> str:
+    """The tables of a result as one LaTeX tabular (booktabs) through pandas' Styler: a
+    column group per metric, a column per column value."""
+    frames = {}
+    head = axis_label(layout.columns)
+    for metric in layout.metrics:
+        rows, columns, body = grid(long, metric, marks, text=_tex_cell)
+        frames[METRIC_LABELS.get(metric, metric)] = pd.DataFrame(
+            body, index=rows, columns=[f"${head} = {c:g}$".replace("T_d", "T_d") for c in columns])
+    table = pd.concat(frames, axis=1)
+    styler = table.style.format_index(escape="latex", axis=0)
+    legend = _legend(long, marks).replace(WITHIN, "bold:")
+    caption = f"{title}. {legend}" if legend else title
+    return styler.to_latex(hrules=True, multicol_align="c", column_format="l" + "r" * table.shape[1],
+                           caption=_tex_escape(caption), position_float="centering",
+                           environment="table")
+
+
+def _tex_escape(text: str) -> str:
+    for a, b in (("\\", "\\textbackslash{}"), ("_", "\\_"), ("%", "\\%"), ("&", "\\&"),
+                 ("#", "\\#"), ("•", "$\\bullet$"), ("†", "$\\dagger$"), ("*", "$^{*}$")):
+        text = text.replace(a, b)
+    return text
+
+
+def _title(meta: dict[str, Any], path: Path, long: pd.DataFrame) -> str:
+    title = meta.get("name", path.parent.name)
+    if meta.get("paper_table"):
+        title += (f" vs paper Table {meta['paper_table']}: {int(long['within'].sum())} of "
+                  f"{len(long)} cells within tolerance")
+    return title
+
+
+def report(root: Path, fmt: str = "text", width: int | None = None) -> str:
+    """The report of every result under ``root``; ``width`` limits text tables (None: no
+    limit). csv: the long form of every result, one line per cell."""
     parts = []
     frames = []
     for path in find_results(root):
         df, meta = store.read_table(path)
         layout = TableLayout(**meta.get("layout", {}))
         long = result_cells(df, layout, meta.get("paper_table"))
-        title = meta.get("name", path.parent.name)
-        if meta.get("paper_table"):
-            n_in = int(long["within"].sum())
-            title += f" vs paper Table {meta['paper_table']} (ours (paper diff)); " \
-                     f"{n_in}/{len(long)} cells within tolerance"
         if fmt == "csv":
-            table = wide(long, layout, with_paper=bool(meta.get("paper_table")))
-            frames.append(table.assign(result=meta.get("name", path.parent.name)))
+            frames.append(long.assign(result=meta.get("name", path.parent.name),
+                                      axis=layout.columns))
             continue
-        parts.append(render(long, layout, fmt, title))
+        parts.append(render(long, layout, fmt, _title(meta, path, long), width,
+                            meta.get("paper_table")))
     if fmt == "csv":
         if not frames:
             return ""
         table = pd.concat(frames, ignore_index=True)
-        return table[["result", *[c for c in table.columns if c != "result"]]].to_csv(index=False)
+        first = ["result", "row"]
+        rest = [c for c in table.columns if c not in first]
+        return table[first + rest].to_csv(index=False)
     return "\n".join(parts)
+
+
+__all__ = ["FORMATS", "report", "render", "find_results", "result_cells", "number"]

@@ -14,7 +14,7 @@ import pandas as pd
 from fcomp import store
 from fcomp.paper import TOLERANCE
 from fcomp.report import find_results, result_cells
-from fcomp.table import TableLayout
+from fcomp.table import TableLayout, axis_label
 
 
 def paper_cells(root: Path) -> dict[str, pd.DataFrame]:
@@ -24,7 +24,8 @@ def paper_cells(root: Path) -> dict[str, pd.DataFrame]:
         df, meta = store.read_table(path)
         if meta.get("paper_table"):
             layout = TableLayout(**meta.get("layout", {}))
-            out[meta["name"]] = result_cells(df, layout, meta["paper_table"])
+            out[meta["name"]] = result_cells(df, layout, meta["paper_table"]).assign(
+                axis=axis_label(layout.columns))
     return out
 
 
@@ -54,11 +55,11 @@ def check(root: Path, baseline: Path | None = None,
             merged = c.merge(base[name][key + ["within"]], on=key, suffixes=("", "_base"))
             lost = merged[merged["within_base"] & ~merged["within"]]
             for rec in lost.itertuples():
-                lines.append(f"  REGRESSION {rec.row} T_d={rec.column:g} {rec.metric}: "
+                lines.append(f"  REGRESSION {rec.row} {rec.axis}={rec.column:g} {rec.metric}: "
                              f"ours {rec.ours:.3f}, paper {rec.paper:.2f}")
             regressions += len(lost)
         for rec in (c if every else c[~c["within"]]).itertuples():
             mark = "within " if rec.within else "outside"
-            lines.append(f"  {mark} {rec.row} T_d={rec.column:g} {rec.metric}: "
+            lines.append(f"  {mark} {rec.row} {rec.axis}={rec.column:g} {rec.metric}: "
                          f"ours {rec.ours:.3f}, paper {rec.paper:.2f} ({rec.diff:+.3f})")
     return lines, regressions

@@ -6,6 +6,10 @@ The runs go through joblib (``loky`` processes by default, ``dask`` for a cluste
 tables at the end. A diverged or failing run is a row with its status, not a lost sweep.
 A run on disk whose metric conventions differ from the config's is measured again from its
 stored response, without simulating it again.
+
+The default backend, ``auto``, runs a small sweep in this process: starting loky workers
+(a fresh interpreter each, importing numba and loading the compiled kernel) costs seconds,
+more than a few short runs take (:func:`choose_backend`; bench/sweep_backend.py).
 """
 
 from __future__ import annotations
@@ -26,10 +30,12 @@ from fcomp.config import Experiment, Run
 from fcomp.errors import ParameterError
 from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, response_metrics, result_metrics
 from fcomp.params import flatten, metrics_hash
+from fcomp.provenance import provenance
+from fcomp.registry import BACKENDS
+from fcomp.relevance import acting
 from fcomp.simulate import simulate
 from fcomp.table import CASE, paper_layout
 
-BACKENDS = ("loky", "threading", "sequential", "dask")
 SCHEDULER_ENV = "FCOMP_SCHEDULER"
 
 
@@ -44,13 +50,49 @@ class SweepSummary:
     failed: tuple[str, ...]  # "labels: status (message)" per failed run
     wall_time: float
     remeasured: int = 0  # runs measured again from their stored response, not simulated
+    backend: str = ""  # how the runs ran ("sequential", "loky", ...), "" when none ran
+    workers: int = 0
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a sweep does with each run of its experiment, from what is on disk."""
+
+    todo: tuple[Run, ...]  # to simulate
+    stale: tuple[Run, ...]  # on disk under other metric conventions: to measure again
+    done: tuple[Run, ...]  # on disk as the config wants them
+
+    def states(self) -> dict[str, str]:
+        """run_hash -> 'to run', 'to re-measure' or 'done'."""
+        out = {r.run_hash: "done" for r in self.done}
+        out |= {r.run_hash: "to re-measure" for r in self.stale}
+        return out | {r.run_hash: "to run" for r in self.todo}
+
+
+def plan(exp: Experiment, target: Path, force: bool = False,
+         timeseries: bool = False) -> Plan:
+    """Which runs of ``exp`` are to simulate, to measure again or done in ``target``
+    (OUT/<name>): a run is redone when it is not on disk (or ``force``), or when
+    ``timeseries`` wants its missing series (not for runs that ended in an error)."""
+    states = {} if force else store.run_states(target)
+    todo, stale, done = [], [], []
+    for r in exp.runs:
+        state = states.get(r.run_hash)
+        if state is None or (timeseries and not state["timeseries"] and state["status"] != "error"):
+            todo.append(r)
+        elif state["metrics_hash"] != metrics_hash(r.metrics):
+            stale.append(r)
+        else:
+            done.append(r)
+    return Plan(tuple(todo), tuple(stale), tuple(done))
 
 
 def measured_row(run: Run, metrics: dict[str, float]) -> dict[str, Any]:
     """The labels, parameters, metric conventions and metrics of a run's row."""
     row: dict[str, Any] = {CASE: run.labels.get(CASE)}
-    flat = flatten(run.params)
-    flat["predictor.coeffs"] = [float(c) for c in flat["predictor.coeffs"]]
+    flat = acting(run.params)  # parameters that do not act on the run are None
+    if flat["predictor.coeffs"] is not None:
+        flat["predictor.coeffs"] = [float(c) for c in flat["predictor.coeffs"]]
     row.update(flat)
     row.update(flatten(run.metrics))
     row.update(metrics)
@@ -106,10 +148,84 @@ def remeasure(run: Run, target: Path) -> bool:
     return True
 
 
-def warm_up() -> None:
-    """Compile (or load from numba's cache) the kernel once before workers start."""
-    simulate({"solver.horizon": 0.01, "solver.step": 1e-3, "solver.log_interval": 1e-3,
-              "measurement.delay": 0.0})
+#: What the first sweep after an install or a kernel change says while numba compiles.
+COMPILING = "compiling the kernel (first run only; this takes a minute or two)"
+
+
+def warm_up(notify: Callable[[str], None] | None = None) -> None:
+    """Compile (or load from numba's cache) the kernel once before workers start.
+
+    ``notify`` is told :data:`COMPILING` when numba starts compiling, i.e. when its cache
+    cannot serve the kernel (numba's "numba:compile" event fires on cache misses only)."""
+    from numba.core import event
+
+    class Compiling(event.Listener):
+        told = False
+
+        def on_start(self, ev) -> None:
+            if notify is not None and not self.told:
+                self.told = True
+                notify(COMPILING)
+
+        def on_end(self, ev) -> None:
+            pass
+
+    with event.install_listener("numba:compile", Compiling()):
+        simulate({"solver.horizon": 0.01, "solver.step": 1e-3, "solver.log_interval": 1e-3,
+                  "measurement.delay": 0.0})
+
+
+#: Wall seconds before a pool of loky workers runs its first simulation: each worker is a
+#: fresh interpreter that imports fcomp (numba, pandas, pyarrow) and loads the compiled
+#: kernel from numba's cache, about 1.7 s of CPU each (bench/sweep_backend.py measured
+#: 9 s of wall time on 2 cores that other jobs kept busy). Set high: a sweep that could
+#: have gained a little runs in one process rather than one that loses seconds on workers.
+WORKER_START_S = 5.0
+
+#: Kernel seconds per RK4 step on an idle core (docs/performance.md, section 1: 205 ns
+#: Coulomb, 230 ns LuGre, 270 ns with the exponential bristle step), and the cost of a run
+#: besides its steps: its metrics and its two Parquet files, the zstd-compressed response
+#: the larger part (about 30 ms idle).
+STEP_S = {"lugre": 2.3e-7, "lugre_exp": 2.7e-7, "other": 2.1e-7}
+RUN_OVERHEAD_S = 0.03
+
+
+def expected_cost(run: Run) -> float:
+    """Seconds one run is expected to take in one process (the kernel's steps and the
+    per-run overhead); used to choose the backend, never to stop a run."""
+    s = run.params.solver
+    if run.params.friction.model == "lugre":
+        per_step = STEP_S["lugre_exp" if s.method == "rk4_lugre_exp" else "lugre"]
+    else:
+        per_step = STEP_S["other"]
+    return s.horizon / s.step * per_step + RUN_OVERHEAD_S
+
+
+def choose_backend(backend: str, jobs: int, runs: list[Run] | tuple[Run, ...]) -> tuple[str, int]:
+    """(backend, workers) for ``runs``. ``auto`` takes ``loky`` on up to ``jobs`` workers
+    (never more than there are runs) only when the time it saves, C (1 - 1/n) for C
+    seconds of runs on n workers, exceeds the workers' start-up (WORKER_START_S), and
+    ``sequential`` (in this process, no start-up) otherwise; any other backend is kept."""
+    if backend != "auto":
+        return backend, jobs
+    n = min(jobs, len(runs))
+    total = sum(expected_cost(r) for r in runs)
+    if n <= 1 or total * (1 - 1 / n) <= WORKER_START_S:
+        return "sequential", 1
+    return "loky", n
+
+
+def effective_jobs(jobs: int) -> int:
+    """Workers for ``--jobs`` as joblib reads n_jobs: n > 0 is n, -1 all cores, -2 all but
+    one, ...; 0 is refused."""
+    if jobs == 0:
+        raise ParameterError("--jobs: 0 is not a number of workers; allowed: n >= 1, or -1 "
+                             "for all cores (-2 all but one, ...)")
+    if jobs > 0:
+        return jobs
+    import joblib
+
+    return max(1, joblib.cpu_count() + 1 + jobs)
 
 
 def check_backend(backend: str) -> None:
@@ -165,22 +281,30 @@ def sweep(
     exp: Experiment,
     out: str | Path,
     jobs: int = 2,
-    backend: str = "loky",
+    backend: str = "auto",
     force: bool = False,
     timeseries: bool = False,
     scheduler: str | None = None,
-    progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+    progress: Callable[[int, int, dict[str, Any] | None], None] | None = None,
+    notify: Callable[[str], None] | None = None,
+    only: dict[str, list[Any]] | None = None,
 ) -> SweepSummary:
     """Run every run of ``exp`` not yet in ``out/<name>``, then merge the tables.
 
     Each finished run is persisted at once; failures (diverged or error) of this sweep and of
-    earlier, resumed ones are listed in the summary.
+    earlier, resumed ones are listed in the summary. ``progress(done, total, row)`` is
+    called once with ``(0, total, None)`` before anything runs, then after every finished
+    run with its row; ``notify`` receives messages such as :data:`COMPILING`. ``jobs``
+    reads as joblib's n_jobs (-1: all cores). ``only`` runs a subset (fcomp.selection);
+    the tables are still those of every run of ``exp`` on disk.
     """
     import joblib
 
+    from fcomp.selection import select
+
     start = time.perf_counter()
-    if jobs < 1:
-        raise ParameterError(f"--jobs: must be at least 1 (got {jobs})")
+    whole, exp = exp, select(exp, only or {})
+    jobs = effective_jobs(jobs)
     check_backend(backend)
     target = Path(out) / exp.name
     try:
@@ -189,23 +313,21 @@ def sweep(
         raise ParameterError(
             f"--out {out}: results directory is not writable ({exc.strerror})"
         ) from None
-    states = {} if force else store.run_states(target)
-    todo, stale = [], []
-    for r in exp.runs:
-        state = states.get(r.run_hash)
-        if state is None or (timeseries and not state["timeseries"] and state["status"] != "error"):
-            todo.append(r)
-        elif state["metrics_hash"] != metrics_hash(r.metrics):
-            stale.append(r)
+    todo_plan = plan(exp, target, force, timeseries)
+    todo = list(todo_plan.todo)
     remeasured = 0
-    for r in stale:  # in the driver: reading a response and measuring it takes milliseconds
+    for r in todo_plan.stale:  # in the driver: reading a response and measuring it takes ms
         if remeasure(r, target):
             remeasured += 1
         else:
             todo.append(r)
+    used, workers = "", 0
     if todo:
-        warm_up()
-        ctx, n_jobs, close = _backend(jobs, backend, scheduler)
+        if progress is not None:
+            progress(0, len(todo), None)
+        warm_up(notify)
+        used, workers = choose_backend(backend, jobs, todo)
+        ctx, n_jobs, close = _backend(workers, used, scheduler)
         try:
             with ctx:
                 par = joblib.Parallel(n_jobs=n_jobs, return_as="generator_unordered")
@@ -215,17 +337,20 @@ def sweep(
                     if response is not None:
                         store.write_response(target, row["run_hash"], response)
                     if series is not None:
-                        store.write_timeseries(target, row["run_hash"], series)
+                        store.write_timeseries(target, row["run_hash"], series,
+                                               {"provenance": provenance()})
                     store.write_run(target, row)
                     if progress is not None:
                         progress(i, len(todo), row)
         finally:
             close()
-    df = merge(exp, target)
-    failed = [_failure_line(exp, row) for _, row in df.iterrows() if row["status"] != "ok"]
+    df = merge(whole, target)
+    chosen = {r.run_hash for r in exp.runs}
+    failed = [_failure_line(exp, row) for _, row in df.iterrows()
+              if row["status"] != "ok" and row["run_hash"] in chosen]
     return SweepSummary(target, len(exp.runs), len(todo),
                         len(exp.runs) - len(todo) - remeasured, tuple(failed),
-                        time.perf_counter() - start, remeasured)
+                        time.perf_counter() - start, remeasured, used, workers)
 
 
 def _failure_line(exp: Experiment, row) -> str:
@@ -248,10 +373,12 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
         df = df.drop(columns="_order").reset_index(drop=True)
         df[CASE] = df["run_hash"].map(cases)
         meta = {"config": exp.source, "name": exp.name, "paper_table": exp.spec.paper_table,
-                "layout": exp.spec.table.model_dump(), "complete": len(df) == len(order)}
+                "layout": exp.spec.table.model_dump(), "complete": len(df) == len(order),
+                "provenance": provenance()}
         store.write_table(target / "metrics.parquet", df, meta)
         store.write_table(target / "table.parquet", paper_layout(df, exp.spec.table), meta)
     return df
 
 
-__all__ = ["sweep", "run_one", "remeasure", "merge", "SweepSummary", "BACKENDS"]
+__all__ = ["sweep", "plan", "run_one", "remeasure", "merge", "choose_backend", "SweepSummary",
+           "Plan", "BACKENDS"]

@@ -12,6 +12,11 @@ Layout of ``OUT/<config name>/``:
 - ``table.parquet``: the same numbers in the paper's layout (fcomp.report.paper_layout).
 - ``timeseries/<hash>.parquet``: optional time series.
 
+Every merged table and time series carries a provenance record (fcomp.provenance) in its
+schema metadata. A merged table whose content is unchanged (wall times aside) is not
+rewritten, so rerunning a finished sweep leaves its files, provenance included, as they
+were. Files are created with the permissions the umask gives, as any other file.
+
 This is the only module that touches pyarrow, and the only one that converts missing
 values: a row handed to it holds None or NaN for a missing number; on disk a missing value
 is null; read back, a missing number is NaN and a missing text None (pandas' convention).
@@ -24,6 +29,7 @@ import fcntl
 import json
 import math
 import os
+import secrets
 import tempfile
 from pathlib import Path
 from typing import Any, Iterator
@@ -34,6 +40,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from fcomp.errors import ParameterError
+from fcomp.registry import CHOICES
 
 META_KEY = b"fcomp"
 
@@ -95,9 +102,11 @@ def _read(path: Path, columns: list[str] | None = None) -> pa.Table | None:
 
 
 def _atomic_write(table: pa.Table, path: Path, **options: Any) -> None:
+    """Write to a fresh temporary name beside ``path``, then rename it over ``path``. The
+    temporary file is created by the writer, so it has the umask's permissions (mkstemp's
+    would be 0600)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    tmp = path.parent / f".{path.name}.{secrets.token_hex(8)}.tmp"
     try:
         pq.write_table(table, tmp, **options)
         os.replace(tmp, path)
@@ -107,8 +116,16 @@ def _atomic_write(table: pa.Table, path: Path, **options: Any) -> None:
         raise
 
 
-#: Columns that may hold only missing values in one file but are text when present.
-TEXT_COLUMNS = {"case", "message", "status", "row", "result"}
+#: Columns that may hold only missing values in one file but are text when present: labels,
+#: and the parameters that name a model choice (null where they do not act on a run,
+#: fcomp.relevance).
+TEXT_COLUMNS = {"case", "message", "status", "row", "result", "metrics.signal",
+                "metrics.relative_to", *CHOICES}
+#: Columns of lists of numbers.
+LIST_COLUMNS = {"predictor.coeffs"}
+#: Columns that differ between two runs of the same simulation: a merged table that
+#: differs from the one on disk only there is not rewritten.
+VOLATILE_COLUMNS = ("wall_time",)
 
 
 def _column_type(f: pa.Field) -> pa.DataType:
@@ -116,7 +133,8 @@ def _column_type(f: pa.Field) -> pa.DataType:
     that every per-run file and every merged table has the same schema."""
     t = f.type
     if pa.types.is_null(t):
-        t = pa.string() if f.name in TEXT_COLUMNS else pa.float64()
+        t = (pa.string() if f.name in TEXT_COLUMNS
+             else pa.list_(pa.float64()) if f.name in LIST_COLUMNS else pa.float64())
     if pa.types.is_list(t) and pa.types.is_null(t.value_type):
         t = pa.list_(pa.float64())
     if pa.types.is_string(t) or pa.types.is_large_string(t):
@@ -164,11 +182,37 @@ def read_response(out: Path, run_hash: str) -> dict[str, np.ndarray] | None:
     return {name: table.column(name).to_numpy() for name in table.column_names}
 
 
-def write_timeseries(out: Path, run_hash: str, data: dict[str, Any]) -> None:
+def write_timeseries(out: Path, run_hash: str, data: dict[str, Any],
+                     meta: dict[str, Any] | None = None) -> None:
     """One run's time series as ``timeseries/<hash>.parquet``, with a run_hash column so
-    that ``pd.read_parquet(out / "timeseries")`` reads them all as one dataset."""
+    that ``pd.read_parquet(out / "timeseries")`` reads them all as one dataset; ``meta``
+    (the provenance) goes into its schema metadata."""
     df = pd.DataFrame(data).assign(run_hash=run_hash)
-    _atomic_write(_to_table(df), out / "timeseries" / f"{run_hash}.parquet")
+    _atomic_write(_to_table(df, meta), out / "timeseries" / f"{run_hash}.parquet")
+
+
+#: The formats of a single time series (``fcomp run --timeseries``), by file suffix.
+SERIES_SUFFIXES = (".parquet", ".csv")
+
+
+def check_series_path(path: Path) -> None:
+    """Refuse a time-series file name whose suffix names no format fcomp writes."""
+    if path.suffix.lower() not in SERIES_SUFFIXES:
+        raise ParameterError(
+            f"--timeseries {path}: unknown file type '{path.suffix}'; allowed: "
+            f"{', '.join(SERIES_SUFFIXES)}"
+        )
+
+
+def write_series(path: Path, data: dict[str, Any], meta: dict[str, Any]) -> None:
+    """One time series as the suffix of ``path`` says: Parquet (``meta`` in its schema
+    metadata) or CSV (a header row, then one row per logged sample)."""
+    check_series_path(path)
+    df = pd.DataFrame(data)
+    if path.suffix.lower() == ".csv":
+        df.to_csv(path, index=False)
+    else:
+        _atomic_write(_to_table(df, meta), path)
 
 
 def read_runs(out: Path, hashes: set[str] | None = None) -> pd.DataFrame:
@@ -197,9 +241,31 @@ def _plain(df: pd.DataFrame) -> pd.DataFrame:
     return df
 
 
-def write_table(path: Path, df: pd.DataFrame, meta: dict[str, Any]) -> None:
-    """Write a merged table atomically, with fcomp's metadata in the schema."""
-    _atomic_write(_to_table(df, meta), path)
+def write_table(path: Path, df: pd.DataFrame, meta: dict[str, Any]) -> bool:
+    """Write a merged table atomically, with fcomp's metadata in the schema; False (and
+    nothing written) when the file on disk holds the same table and metadata, wall times
+    (VOLATILE_COLUMNS) and the provenance record aside."""
+    table = _to_table(df, meta)
+    if _same_content(path, table, meta):
+        return False
+    _atomic_write(table, path)
+    return True
+
+
+def _same_content(path: Path, table: pa.Table, meta: dict[str, Any]) -> bool:
+    old = _read(path)
+    if old is None:
+        return False
+    raw = (old.schema.metadata or {}).get(META_KEY)
+    if raw is None:
+        return False
+    drop = [c for c in VOLATILE_COLUMNS if c in table.column_names]
+    if old.schema.remove_metadata() != table.schema.remove_metadata():
+        return False
+    same_rows = old.drop_columns(drop).equals(table.drop_columns(drop))
+    lasting = {k: v for k, v in meta.items() if k != "provenance"}
+    stored = {k: v for k, v in json.loads(raw).items() if k != "provenance"}
+    return same_rows and stored == json.loads(json.dumps(lasting))
 
 
 def read_table(path: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
@@ -213,6 +279,33 @@ def read_table(path: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
     if raw is None:
         raise ParameterError(f"{path}: not an fcomp result (no '{META_KEY.decode()}' metadata)")
     return _plain(table.to_pandas()), json.loads(raw)
+
+
+#: The folders of per-run files (named <run_hash>.parquet) in a sweep's directory.
+RUN_FOLDERS = ("runs", "responses", "timeseries")
+
+
+def unreferenced(out: Path, keep: set[str]) -> list[Path]:
+    """The per-run files under ``out`` (RUN_FOLDERS) of runs whose hash is not in ``keep``:
+    runs of an older config or fcomp version, which no sweep would reuse."""
+    return sorted(p for folder in RUN_FOLDERS for p in (out / folder).glob("*.parquet")
+                  if p.stem not in keep)
+
+
+def referenced(out: Path) -> set[str]:
+    """The run hashes of a sweep's merged metrics.parquet (every run of its last sweep)."""
+    df, _ = read_table(out / "metrics.parquet")
+    return set(df["run_hash"]) if "run_hash" in df else set()
+
+
+def remove(paths: list[Path]) -> int:
+    """Delete files under the directory's lock; returns the bytes freed."""
+    freed = 0
+    for path in paths:
+        with contextlib.suppress(FileNotFoundError):
+            freed += path.stat().st_size
+            path.unlink()
+    return freed
 
 
 @contextlib.contextmanager

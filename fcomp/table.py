@@ -92,7 +92,7 @@ def _published(pub: pd.DataFrame | None, parts: dict, column: float, metric: str
         return math.nan
     sel = (pub["case"] == parts[CASE]) & (pub["metric"] == metric)
     sel &= (pub["delay"] - column).abs() < 1e-9
-    if "observer.k" in parts and parts[CASE] not in NO_OBSERVER_CASES:
+    if parts.get("observer.k") is not None and parts[CASE] not in NO_OBSERVER_CASES:
         sel &= (pub["k"] - float(parts["observer.k"])).abs() < 1e-9
     hit = pub[sel]
     return float(hit["value"].iloc[0]) if len(hit) else math.nan
@@ -103,7 +103,7 @@ def _marker(pub: pd.DataFrame | None, parts: dict, column: float, metric: str) -
         return ""
     sel = (pub["case"] == parts[CASE]) & (pub["metric"] == metric)
     sel &= (pub["delay"] - column).abs() < 1e-9
-    if "observer.k" in parts and parts[CASE] not in NO_OBSERVER_CASES:
+    if parts.get("observer.k") is not None and parts[CASE] not in NO_OBSERVER_CASES:
         sel &= (pub["k"] - float(parts["observer.k"])).abs() < 1e-9
     hit = pub[sel]
     mark = hit["marker"].iloc[0] if len(hit) else ""
@@ -112,7 +112,8 @@ def _marker(pub: pd.DataFrame | None, parts: dict, column: float, metric: str) -
 
 def cells(df: pd.DataFrame, layout: TableLayout, pub: pd.DataFrame | None = None) -> pd.DataFrame:
     """Long form: one row per table cell with ours and, if ``pub`` is given, the published
-    value, the difference, whether it is within tolerance and the paper's footnote marker.
+    value, the difference, whether it is within tolerance and the paper's footnote marker;
+    ``N`` is the run's predictor.N (None where the predictor does not act).
     Table rows appear in the order of their first run (config order)."""
     out = []
     for _, run in df.iterrows():
@@ -129,6 +130,7 @@ def cells(df: pd.DataFrame, layout: TableLayout, pub: pd.DataFrame | None = None
                 "within": (abs(diff) <= TOLERANCE.get(metric, 0.0)
                            if not math.isnan(diff) else False),
                 "marker": _marker(pub, parts, column, metric),
+                "N": _norm(run.get("predictor.N")),
             })
     long = pd.DataFrame(out)
     if long.empty:

@@ -58,8 +58,9 @@ def reference_run(tmp_path_factory):
 def test_interrupt_then_resume_equals_uninterrupted(reference_run, tmp_path, sig, jobs):
     cfg, expected = reference_run
     out = tmp_path / "out"
+    backend = "loky" if jobs != "1" else "sequential"  # auto would run 18 short runs in-process
     proc = subprocess.Popen(_fcomp("sweep", str(cfg), "--out", str(out), "--jobs", jobs,
-                                   "--quiet"), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                   "--backend", backend, "--quiet"), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True)
     runs = out / "long" / "runs"
     deadline = time.time() + 120
@@ -80,7 +81,7 @@ def test_interrupt_then_resume_equals_uninterrupted(reference_run, tmp_path, sig
     res = subprocess.run(_fcomp("sweep", str(cfg), "--out", str(out), "--quiet"),
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
-    assert f"{len(finished)} already done" in res.stdout
+    assert f"{len(finished)} already done" in res.stderr  # the summary is on stderr
     pd.testing.assert_frame_equal(_table(out), expected)
 
 

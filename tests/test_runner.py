@@ -89,7 +89,8 @@ def test_changed_metric_conventions_remeasure_without_simulating(small_config, t
 def test_one_and_two_workers_give_identical_tables(small_config, tmp_path):
     exp = config.load(small_config)
     one = sweep(exp, tmp_path / "one", jobs=1)
-    two = sweep(exp, tmp_path / "two", jobs=2)
+    two = sweep(exp, tmp_path / "two", jobs=2, backend="loky")  # auto would run it in-process
+    assert (one.backend, two.backend, two.workers) == ("sequential", "loky", 2)
     a, _ = store.read_table(one.out / "table.parquet")
     b, _ = store.read_table(two.out / "table.parquet")
     pd.testing.assert_frame_equal(a, b)
@@ -142,12 +143,17 @@ def test_report_and_check_against_the_paper(small_config, tmp_path):
     assert "No friction exists" in text and "0.57 (0.57" in text
     lines, regressions = check(tmp_path, baseline=tmp_path)
     assert regressions == 0 and any("cells within tolerance" in ln for ln in lines)
-    wide = pd.read_csv(io.StringIO(report(tmp_path, "csv")))  # the paper's layout
-    assert len(wide) == 5 and wide.loc[0, "row"] == "No friction exists"
-    assert list(wide.columns[:3]) == ["result", "row", "case"]
-    # the published Table 2 row beside ours
-    assert wide.loc[0, "rise_time@0.1:paper"] == 0.57 and wide.loc[0, "steady_state@0.2:paper"] == 1.0
-    assert wide.loc[0, "rise_time@0.1:diff"] == pytest.approx(wide.loc[0, "rise_time@0.1"] - 0.57)
+    long = pd.read_csv(io.StringIO(report(tmp_path, "csv")))  # one line per cell
+    assert len(long) == 5 * 2 * 3 and long.loc[0, "row"] == "No friction exists"
+    assert {"result", "row", "column", "metric", "ours", "paper", "diff", "within"} <= set(long)
+    cell = long.set_index(["row", "column", "metric"])
+    # the published Table 2 values beside ours: no friction, T_d = 0.1 and 0.2
+    first = cell.loc[("No friction exists", 0.1, "rise_time")]
+    assert first["paper"] == 0.57 and first["diff"] == pytest.approx(first["ours"] - 0.57)
+    assert cell.loc[("No friction exists", 0.2, "steady_state"), "paper"] == 1.0
+    assert (long["within"] == ((long["diff"].abs() <= 0.05) & long["metric"].str.endswith("time")
+                               | (long["diff"].abs() <= 0.01) & (long["metric"] == "steady_state"))
+            ).all()
 
 
 def test_error_runs_are_not_redone_by_a_timeseries_rerun(small_config, tmp_path, monkeypatch):

@@ -1,0 +1,78 @@
+"""Small sweeps: one process against loky workers (issue 13), and what ``auto`` picks.
+
+    python bench/sweep_backend.py [--sizes 2 4 8 16 32] [--repeat 3]
+
+Each sweep runs in a fresh interpreter, as ``fcomp sweep`` does (the kernel already in
+numba's cache), over n Coulomb runs of Table 1's defaults (40 s at h = 1e-4, 400,000 RK4
+steps each): with ``sequential`` (in the driver), ``loky`` on 2 workers, and ``auto``.
+The sweep's wall time is timed inside the child, from the call of fcomp.runner.sweep to
+its return (interpreter start and imports are the same for all three). The repetitions
+of all sizes and backends are interleaved, medians quoted. It also prints the loky
+start-up that fcomp.runner.WORKER_START_S stands for: loky's wall time less the
+sequential time over 2, at the smallest size. Writes bench/results/sweep_backend.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+CHILD = r"""
+import json, sys, tempfile, time
+from fcomp import config
+from fcomp.runner import sweep, warm_up
+n, backend = int(sys.argv[1]), sys.argv[2]
+exp = config.from_dict({"name": "small", "base": {"friction.model": "coulomb"},
+                        "sweep": [{"observer.k": [1 + 0.1 * i for i in range(n)]}],
+                        "table": {"rows": ["observer.k"]}})
+warm_up()
+with tempfile.TemporaryDirectory() as out:
+    t0 = time.perf_counter()
+    s = sweep(exp, out, jobs=2, backend=backend)
+    wall = time.perf_counter() - t0
+print(json.dumps({"n": n, "backend": backend, "wall": wall, "used": s.backend,
+                  "workers": s.workers}))
+"""
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[2, 4, 8, 16, 32])
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    backends = ("sequential", "loky", "auto")
+    walls: dict[tuple[int, str], list[float]] = {}
+    used: dict[int, str] = {}
+    for _ in range(args.repeat):
+        for n in args.sizes:
+            for b in backends:
+                out = subprocess.run([sys.executable, "-c", CHILD, str(n), b], check=True,
+                                     capture_output=True, text=True, cwd=ROOT)
+                rec = json.loads(out.stdout.splitlines()[-1])
+                walls.setdefault((n, b), []).append(rec["wall"])
+                if b == "auto":
+                    used[n] = f"{rec['used']} ({rec['workers']})"
+    med = {k: statistics.median(v) for k, v in walls.items()}
+    print(f"wall seconds of the sweep, median of {args.repeat}; Coulomb runs of 400k steps\n")
+    print("| runs | sequential | loky, 2 workers | auto | auto chose |")
+    print("|---|---|---|---|---|")
+    for n in args.sizes:
+        print(f"| {n} | {med[(n, 'sequential')]:.2f} | {med[(n, 'loky')]:.2f} | "
+              f"{med[(n, 'auto')]:.2f} | {used[n]} |")
+    n0 = args.sizes[0]
+    start = med[(n0, "loky")] - med[(n0, "sequential")] / 2
+    print(f"\nloky start-up (loky - sequential/2 at {n0} runs): {start:.2f} s")
+    out = ROOT / "bench" / "results" / "sweep_backend.json"
+    out.write_text(json.dumps({"repeat": args.repeat, "median_wall_s": {
+        f"{n}:{b}": v for (n, b), v in med.items()}, "auto_chose": used,
+        "loky_start_s": start}, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()

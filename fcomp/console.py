@@ -1,0 +1,161 @@
+"""What a sweep prints while it works, all on stderr: its progress, a line per finished run
+(``--verbose``), numba's compile notice; and the listing of ``fcomp sweep --dry-run``.
+
+Progress is a rich bar when stderr is a terminal, and otherwise (a log file, CI, a pipe) a
+plain line every few seconds: runs done of the total, failed, elapsed, estimated time left.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from typing import Any, TextIO
+
+from fcomp.config import Experiment
+from fcomp.relevance import acting
+from fcomp.selection import varying
+
+#: Seconds between two plain progress lines (stderr not a terminal).
+PLAIN_EVERY_S = 5.0
+
+
+def _shown(value: Any) -> str:
+    """A value as a listing shows it: floats in %g, booleans in TOML's spelling, - for a
+    parameter that does not act on the run."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def _short(value: Any) -> str:
+    return f"{value:.4g}" if isinstance(value, float) and math.isfinite(value) else _shown(value)
+
+
+def _duration(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "?"
+    seconds = int(round(seconds))
+    return f"{seconds // 60}m{seconds % 60:02d}s" if seconds >= 60 else f"{seconds}s"
+
+
+def labels_text(labels: dict[str, Any]) -> str:
+    return ", ".join(f"{k}={_shown(v)}" for k, v in labels.items())
+
+
+def run_line(labels: dict[str, Any], row: dict[str, Any], metrics: tuple[str, ...]) -> str:
+    """One finished run: '[labels] ok: rise_time 0.568, settling_time 1.21, ...'."""
+    values = ", ".join(f"{m} {_short(row.get(m))}" for m in metrics)
+    status = row.get("status", "?")
+    tail = f" ({row['message']})" if status != "ok" and row.get("message") else ""
+    return f"[{labels_text(labels)}] {status}: {values}{tail}"
+
+
+class SweepProgress:
+    """The progress and notify callbacks of fcomp.runner.sweep, drawn on ``stream``.
+
+    ``mode``: "bar" (rich, for a terminal), "plain" (a line every PLAIN_EVERY_S) or "off";
+    ``verbose`` adds a line per finished run with its labels and the config's table
+    metrics (in every mode)."""
+
+    def __init__(self, exp: Experiment, mode: str = "plain", verbose: bool = False,
+                 stream: TextIO | None = None, every: float = PLAIN_EVERY_S):
+        self.mode, self.verbose, self.every = mode, verbose, every
+        self.stream = stream if stream is not None else sys.stderr
+        self.labels = {r.run_hash: r.labels for r in exp.runs}
+        self.metrics = tuple(exp.spec.table.metrics)
+        self.failed = 0
+        self.start = time.monotonic()
+        self.last = -math.inf
+        self._bar = self._task = None
+
+    def __enter__(self) -> "SweepProgress":
+        if self.mode == "bar":
+            from rich.console import Console
+            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                                       TimeElapsedColumn, TimeRemainingColumn)
+
+            self._bar = Progress(TextColumn("{task.description}"), BarColumn(),
+                                 MofNCompleteColumn(), TextColumn("{task.fields[failed]}"),
+                                 TimeElapsedColumn(), TimeRemainingColumn(),
+                                 console=Console(file=self.stream), transient=True)
+            self._bar.__enter__()
+            self._task = self._bar.add_task("sweep", total=None, failed="")
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._bar is not None:
+            self._bar.__exit__(*exc)
+
+    def _print(self, line: str) -> None:
+        if self._bar is not None:
+            self._bar.console.print(line, markup=False, highlight=False, soft_wrap=True)
+        else:
+            print(line, file=self.stream, flush=True)
+
+    def notify(self, message: str) -> None:
+        if self.mode != "off":
+            self._print(message)
+
+    def update(self, done: int, total: int, row: dict[str, Any] | None) -> None:
+        if row is not None and row.get("status") != "ok":
+            self.failed += 1
+        if row is not None and self.verbose:
+            self._print(run_line(self.labels.get(row.get("run_hash"), {}), row, self.metrics))
+        if self._bar is not None:
+            failed = f"{self.failed} failed" if self.failed else ""
+            self._bar.update(self._task, completed=done, total=total, failed=failed)
+        elif self.mode == "plain":
+            now = time.monotonic()
+            if done == 0 or now - self.last >= self.every:
+                self.last = now
+                self._print(self.plain_line(done, total, now - self.start))
+
+    def plain_line(self, done: int, total: int, elapsed: float) -> str:
+        """'sweep: 12/42 runs done, 1 failed, 8s elapsed, about 20s left'."""
+        left = elapsed / done * (total - done) if done else math.inf
+        return (f"sweep: {done}/{total} runs done, {self.failed} failed, "
+                f"{_duration(elapsed)} elapsed, about {_duration(left)} left")
+
+
+def dry_run(exp: Experiment, states: dict[str, str], where: str, selected_from: int) -> str:
+    """The listing of ``fcomp sweep --dry-run``: a header, then one line per run with its
+    state (to run, to re-measure, done), its labels and the parameters that vary between
+    the runs without being axes."""
+    from rich.console import Console
+    from rich.table import Table
+
+    axes = [a for a in exp.axes if any(a in r.labels for r in exp.runs)]
+    others = [k for k in varying(exp.runs) if k not in axes]
+    counts = {s: sum(1 for r in exp.runs if states[r.run_hash] == s)
+              for s in ("to run", "to re-measure", "done")}
+    chosen = f" (selected from {selected_from})" if selected_from != len(exp.runs) else ""
+    head = (f"{exp.name}: {len(exp.runs)} runs{chosen}; "
+            + ", ".join(f"{n} {s}" for s, n in counts.items()) + f" -> {where}")
+    table = Table(box=None, padding=(0, 1), show_edge=False, pad_edge=False)
+    for name in ["state", *axes, *others]:
+        table.add_column(name, no_wrap=True)
+    for r in exp.runs:
+        flat = acting(r.params)
+        table.add_row(states[r.run_hash], *(_shown(r.labels.get(a)) if a in r.labels
+                                            else "" for a in axes),
+                      *(_shown(flat.get(k)) for k in others))
+    console = Console(width=10_000, record=True, file=_Null())  # the table's natural width
+    console.print(table)
+    lines = [line.rstrip() for line in console.export_text().splitlines()]
+    return "\n".join([head, *lines])
+
+
+class _Null:
+    def write(self, _: str) -> int:
+        return 0
+
+    def flush(self) -> None:
+        pass
+
+
+__all__ = ["SweepProgress", "dry_run", "run_line"]

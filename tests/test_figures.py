@@ -1,0 +1,140 @@
+"""Figures (issue 13): metrics of a sweep against its parameters without simulating again,
+in the format the suffix names; the paper's figures with lines told apart, paper names in
+the legends, coinciding lines named; the figure of fcomp run."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from fcomp import config
+from fcomp.cli import app
+from fcomp.errors import ParameterError
+from fcomp.plot import _keep, _styles, check_panels, coinciding, value_label
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "results"
+runner = CliRunner()
+MAGIC = {".png": b"\x89PNG", ".pdf": b"%PDF", ".svg": b"<?xml"}
+
+
+@pytest.mark.parametrize("suffix", [".png", ".pdf", ".svg"])
+def test_metric_against_an_axis_in_the_suffix_format(tmp_path, suffix):
+    """Drawn from metrics.parquet alone: the kernel (numba) is not even imported."""
+    out = tmp_path / f"settling{suffix}"
+    code = f"""
+import sys
+from typer.testing import CliRunner
+from fcomp.cli import app
+res = CliRunner().invoke(app, ["plot", {str(RESULTS / "table2")!r}, "--metric",
+    "settling_time", "--x", "measurement.delay", "--hue", "case", "--out", {str(out)!r}])
+assert res.exit_code == 0, res.output
+assert "numba" not in sys.modules and "fcomp.kernel" not in sys.modules
+"""
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert out.read_bytes().startswith(MAGIC[suffix])
+
+
+def test_heat_map_needs_one_run_per_cell(tmp_path):
+    out = tmp_path / "map.png"
+    args = ["plot", str(RESULTS / "table3"), "--metric", "steady_state", "--x",
+            "measurement.delay", "--y", "case", "--out", str(out)]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 2 and "observer.k" in res.output and not out.exists()
+    res = runner.invoke(app, [*args, "--only", "observer.k=3"])
+    assert res.exit_code == 0, res.output
+    from matplotlib.image import imread
+
+    assert imread(out).shape[:2] == (int(4.8 * 110), int(7.5 * 110))
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--metric", "settling_time", "--x", "delay"], "measurement.delay"),
+    (["--metric", "settling", "--x", "measurement.delay"], "settling_time"),
+    (["--x", "measurement.delay"], "--metric"),
+    (["--metric", "iae", "--x", "case", "--out", "x.jpg"], ".png"),
+])
+def test_bad_metric_plots_exit_2_in_one_line(args, needle, tmp_path):
+    res = runner.invoke(app, ["plot", str(RESULTS / "table2"), *args],
+                        catch_exceptions=False)
+    assert res.exit_code == 2 and needle in res.output, res.output
+    assert "Traceback" not in res.output
+
+
+def test_metric_options_need_results_not_a_config():
+    res = runner.invoke(app, ["plot", "fig6", "--metric", "iae", "--x", "observer.k"])
+    assert res.exit_code == 2 and "results directory" in res.output
+
+
+def test_coinciding_lines_are_grouped_by_their_rms_difference():
+    t = np.linspace(0, 1, 1001)
+    a = np.sin(6 * t)
+    lines = [("a", a), ("b", a + 0.005), ("c", a + 0.2), ("d", a + 0.205)]
+    assert coinciding(lines) == [["a", "b"], ["c", "d"]]
+    assert coinciding([("a", a), ("c", a + 0.2)]) == []
+
+
+def test_the_horizon_sample_is_not_drawn():
+    """A square wave switches exactly at t = 20 s, the horizon: its last sample would draw a
+    jump of r - x that the run never responds to (Figure 8's spike)."""
+    t = np.linspace(0, 20, 20001)
+    assert not _keep(t, None)[-1] and _keep(t, None)[-2]
+    assert _keep(t, 6.0).sum() == 6001
+
+
+def test_legend_names_are_the_papers():
+    assert value_label("observer.k", 5.0) == "k = 5"
+    assert value_label("predictor.name", "pade1") == "1st order Pade inverse"
+    assert value_label("case", "no_friction") == "No friction exists"
+    assert value_label("measurement.delay", 0.1) == "T_d = 0.1"
+
+
+def test_lines_differ_in_style_by_predictor_and_in_colour_by_gain():
+    exp = config.load("fig6")
+    styles = _styles(exp.runs, ("predictor.name", "observer.k"))
+    by_run = {(r.params.predictor.name, r.params.observer.k): s for r, s in zip(exp.runs, styles)}
+    assert by_run[("exact", 1.0)]["ls"] != by_run[("pade1", 1.0)]["ls"]
+    assert by_run[("exact", 1.0)]["color"] == by_run[("pade1", 1.0)]["color"]
+    assert len({(s["ls"], s["color"]) for s in styles}) == len(styles)
+    one = _styles(config.load("fig7").runs, ("observer.k",))
+    assert len({s["ls"] for s in one}) == len({s["color"] for s in one}) == 3
+
+
+def test_marks_must_name_a_panel_and_a_run(tmp_path):
+    text = (ROOT / "configs" / "fig8.toml").read_text()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text.replace('panel = "x"', 'panel = "v"'))
+    with pytest.raises(ParameterError, match="plot.mark"):
+        check_panels(config.load(bad))
+    bad.write_text(text.replace('where = { case = "no_compensation" }',
+                                'where = { case = "nothing" }'))
+    with pytest.raises(ParameterError, match="matches no run"):
+        check_panels(config.load(bad))
+
+
+def test_a_figure_config_draws_in_the_suffix_format(tmp_path):
+    out = tmp_path / "fig7.svg"
+    res = runner.invoke(app, ["plot", "fig7", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    svg = out.read_text()
+    assert "coinciding lines" in svg and "k = 10" in svg  # the three gains draw one line
+
+
+def test_run_plot_has_a_title_units_and_refuses_unknown_types(tmp_path):
+    res = runner.invoke(app, ["run", "--set", "solver.horizon=2", "--plot",
+                              str(tmp_path / "run.jpg")])
+    assert res.exit_code == 2 and ".svg" in res.output and "status" not in res.output
+    out = tmp_path / "run.svg"
+    res = runner.invoke(app, ["run", "--set", "solver.horizon=2", "--set", "observer.k=3",
+                              "--plot", str(out)])
+    assert res.exit_code == 0, res.output
+    svg = out.read_text()
+    for text in ("fcomp run: defaults, solver.horizon = 2, observer.k = 3", "position [m]",
+                 "control force u [N]", "t [s]"):
+        assert text in svg, text

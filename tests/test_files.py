@@ -1,0 +1,111 @@
+"""Result files people share (issue 13): the umask's permissions, provenance in the schema
+metadata, missing parameters where they do not act, no rewrite when only timing changed,
+time series in the format their suffix names."""
+
+from __future__ import annotations
+
+import json
+import os
+import stat
+import subprocess
+from importlib import metadata
+from pathlib import Path
+
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+from typer.testing import CliRunner
+
+from fcomp import config, store
+from fcomp.cli import app
+from fcomp.runner import sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+runner = CliRunner()
+PROVENANCE = {"fcomp", "git_commit", "date", "host", "python", "numba", "numpy", "command"}
+
+
+@pytest.fixture
+def umask_022():
+    old = os.umask(0o022)
+    yield
+    os.umask(old)
+
+
+def _meta(path: Path) -> dict:
+    return json.loads(pq.read_schema(path).metadata[store.META_KEY])
+
+
+def test_files_get_the_umask_permissions(small_config, tmp_path, umask_022):
+    s = sweep(config.load(small_config), tmp_path, backend="sequential", timeseries=True)
+    files = [s.out / "metrics.parquet", s.out / "table.parquet",
+             *(s.out / "runs").glob("*"), *(s.out / "responses").glob("*"),
+             *(s.out / "timeseries").glob("*")]
+    assert len(files) == 2 + 3 * 10
+    assert {stat.S_IMODE(f.stat().st_mode) for f in files} == {0o644}
+    assert not list(s.out.rglob("*.tmp"))
+
+
+def test_provenance_is_in_every_file(small_config, tmp_path):
+    s = sweep(config.load(small_config), tmp_path, backend="sequential", timeseries=True)
+    series = next((s.out / "timeseries").glob("*.parquet"))
+    for path in (s.out / "metrics.parquet", s.out / "table.parquet", series):
+        prov = _meta(path)["provenance"]
+        assert PROVENANCE <= set(prov), path
+        assert prov["numba"] == metadata.version("numba")
+        assert prov["numpy"] == metadata.version("numpy")
+        assert prov["fcomp"] == metadata.version("fcomp")
+    assert 'name = "small"' in _meta(s.out / "metrics.parquet")["config"]
+    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
+                          text=True)
+    if head.returncode == 0:  # run from a git checkout
+        assert prov["git_commit"].startswith(head.stdout.strip())
+
+
+def test_parameters_that_do_not_act_are_missing(small_config, tmp_path):
+    """No compensation: the predictor and the observer do not act; Coulomb friction: no
+    Stribeck velocity; exact prediction: no N (fcomp.relevance)."""
+    s = sweep(config.load(small_config), tmp_path, backend="sequential")
+    df = pd.read_parquet(s.out / "metrics.parquet")
+    assert df.groupby("predictor.name").size().to_dict() == {"exact": 4, "pade1": 4}
+    off = df[df["case"] == "no_friction"]
+    assert off["predictor.name"].isna().all() and off["observer.k"].isna().all()
+    assert off["friction.Fc"].isna().all() and df["friction.v_s"].isna().all()
+    assert df.loc[df["case"] == "exact", "predictor.N"].isna().all()
+    assert set(df.loc[df["case"] == "pade1", "predictor.N"]) == {100.0, 1.0}
+    assert df["observer.compensation"].notna().all()
+    schema = pq.read_schema(s.out / "metrics.parquet")
+    assert str(schema.field("predictor.name").type).startswith("dictionary")
+    assert schema.field("observer.k").type == "double"
+
+
+def test_a_sweep_that_changes_nothing_but_timing_rewrites_no_table(small_config, tmp_path):
+    exp = config.load(small_config)
+    first = sweep(exp, tmp_path, backend="sequential")
+    tables = [first.out / "metrics.parquet", first.out / "table.parquet"]
+    before = [p.read_bytes() for p in tables]
+    again = sweep(exp, tmp_path, backend="sequential", force=True)  # new wall times
+    assert again.ran == 10
+    assert [p.read_bytes() for p in tables] == before
+    tighter = config.load(small_config, base={"metrics.settle_band": 0.005})
+    sweep(tighter, tmp_path, backend="sequential")
+    assert tables[0].read_bytes() != before[0]
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".parquet"])
+def test_run_timeseries_honours_the_suffix(tmp_path, suffix):
+    out = tmp_path / f"x{suffix}"
+    res = runner.invoke(app, ["run", "--set", "solver.horizon=1", "--timeseries", str(out)])
+    assert res.exit_code == 0, res.output
+    df = pd.read_csv(out) if suffix == ".csv" else pd.read_parquet(out)
+    assert list(df.columns[:4]) == ["t", "r", "r_f", "x"] and len(df) == 1001
+    assert df["t"].iloc[-1] == pytest.approx(1.0)
+    if suffix == ".parquet":
+        meta = _meta(out)
+        assert PROVENANCE <= set(meta["provenance"])
+        assert meta["params"]["solver"]["horizon"] == 1.0
+
+
+def test_run_timeseries_refuses_an_unknown_suffix_before_running(tmp_path):
+    res = runner.invoke(app, ["run", "--timeseries", str(tmp_path / "x.xlsx")])
+    assert res.exit_code == 2 and ".csv" in res.output and "status" not in res.output
