@@ -2,9 +2,9 @@
 fcomp writes (metrics.parquet, table.parquet, time series) beside the config's text.
 
 The record names the fcomp version, the git commit of the fcomp source tree (when fcomp
-runs from a git checkout; ``+dirty`` when it has uncommitted changes), the date (UTC), the
-host, the Python, numba and NumPy versions and the command line (the program by its name
-only, not its path). Versions are read from the installed distributions' metadata, so
+runs from a git checkout; ``+dirty`` when the package's code has uncommitted changes),
+the date (UTC), the host, the Python, numba and NumPy versions and the command line (the
+program by its name only, not its path). Versions are read from the installed distributions' metadata, so
 that no heavy module is imported for them.
 """
 
@@ -40,7 +40,10 @@ def git_commit(source: Path | None = None) -> str | None:
         root, commit = top.stdout.split()
         if Path(root).resolve() != pkg.parent:  # a repository that merely contains fcomp
             return None
-        dirty = subprocess.run(["git", "-C", root, "status", "--porcelain", "--untracked-files=no"],
+        # changes to the package's code, not to results or docs beside it (a sweep that
+        # rewrites committed results would otherwise call its own checkout dirty)
+        dirty = subprocess.run(["git", "-C", root, "status", "--porcelain",
+                                "--untracked-files=no", "--", pkg.name],
                                capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.SubprocessError, ValueError):
         return None
