@@ -15,6 +15,7 @@ more than a few short runs take (:func:`choose_backend`; bench/sweep_backend.py)
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
 import os
 import time
@@ -259,8 +260,9 @@ def _backend(jobs: int, backend: str, scheduler: str | None):
         if scheduler:
             client = Client(scheduler, timeout="20s")
         else:
+            # silence_logs: the nanny's warnings while it stops its workers are no news
             cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+                                   dashboard_address=None, silence_logs=logging.ERROR)
             client = Client(cluster)
     except (OSError, ValueError, TimeoutError) as exc:
         raise ParameterError(
