@@ -31,6 +31,8 @@ bench: $(STAMP)
 	$(BIN)/python bench/sweep_scaling.py
 	$(BIN)/python bench/sweep_scaling.py --backend dask
 	$(BIN)/python bench/run.py
+	$(BIN)/python bench/cli_startup.py
+	$(BIN)/python bench/sweep_backend.py
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -22,7 +22,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-COMMANDS = ("sweep", "run", "report", "check", "plot", "configs")
+COMMANDS = ("sweep", "run", "report", "check", "plot", "configs", "clean")
 TARGET_S = 0.3
 
 #: The floor: what typer itself costs to build and render the help of a tiny app.
