@@ -47,10 +47,10 @@ def one_sweep(exp, jobs: int):
 
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
-        s = sweep(exp, out, jobs=jobs)
+        s = sweep(exp, out, jobs=jobs, backend="loky")  # workers, as measured before "auto"
         wall = time.perf_counter() - t0
         df, _ = store.read_table(s.out / "metrics.parquet")
-    from fcomp.runner import METRIC_NAMES
+    from fcomp.registry import METRIC_NAMES
 
     df = df.sort_values("run_hash").reset_index(drop=True)
     return wall, float(df["wall_time"].sum()), df[["run_hash", *METRIC_NAMES]]

@@ -6,7 +6,7 @@ interrupted (finished runs are kept; rerun the command to resume).
 
 Only typer and the name registries are imported here: every command imports what it needs
 (numba, pandas, pyarrow, matplotlib) inside itself, so that ``--help`` is instant
-(bench/cli_startup.py measures it; tests/test_cli.py checks the imports).
+(bench/cli_startup.py measures it; tests/test_startup.py checks the imports).
 """
 
 from __future__ import annotations

@@ -117,3 +117,17 @@ def test_every_config_file_is_package_data():
         assert package in tool["packages"], package
         globs = tool["package-data"].get(package, [])
         assert any(fnmatch.fnmatch(rel.name, g) for g in globs), rel
+
+
+def test_no_module_but_the_store_lock_imports_fcntl():
+    """fcntl exists on POSIX only: a module-level import elsewhere would stop fcomp from
+    importing on Windows (the lock itself is fcomp.store's)."""
+    import ast
+
+    for path in sorted((ROOT / "fcomp").rglob("*.py")):
+        if path.name == "store.py":
+            continue
+        tree = ast.parse(path.read_text())
+        names = {a.name for node in ast.walk(tree) if isinstance(node, (ast.Import, ast.ImportFrom))
+                 for a in (node.names if isinstance(node, ast.Import) else [ast.alias(node.module or "")])}
+        assert "fcntl" not in names, path
