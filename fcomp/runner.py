@@ -20,6 +20,7 @@ import math
 import os
 import time
 import traceback
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -260,9 +261,12 @@ def _backend(jobs: int, backend: str, scheduler: str | None):
         if scheduler:
             client = Client(scheduler, timeout="20s")
         else:
-            # silence_logs: the nanny's warnings while it stops its workers are no news
-            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, silence_logs=logging.ERROR)
+            # silence_logs: the nanny's warnings while it stops its workers are no news;
+            # nor is the scheduler's HTTP port moving because another cluster holds 8787
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message=r"Port \d+ is already in use")
+                cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, silence_logs=logging.ERROR)
             client = Client(cluster)
     except (OSError, ValueError, TimeoutError) as exc:
         raise ParameterError(
