@@ -17,6 +17,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import typing
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -371,3 +372,14 @@ def field_names() -> list[str]:
         for name in info.annotation.model_fields  # type: ignore[union-attr]
     ]
     return sim + [f"{METRICS_SECTION}.{name}" for name in Metrics.model_fields]
+
+
+def text_field_names() -> set[str]:
+    """Dotted names of the parameters whose values are names (their columns hold text)."""
+    out = set()
+    for section, model in (*((s, i.annotation) for s, i in SimParams.model_fields.items()),
+                           (METRICS_SECTION, Metrics)):
+        for name, info in model.model_fields.items():  # type: ignore[union-attr]
+            if info.annotation is str or typing.get_origin(info.annotation) is Literal:
+                out.add(f"{section}.{name}")
+    return out

@@ -17,7 +17,10 @@ motion of the mass or the control force (x, v, u of Figure 1):
   ``none``), ``predictor.coeffs`` only for ``general``;
 - reference: ``period`` for square and triangle waves, ``frequency`` for the sine,
   ``start`` for the step and the ramp, ``w_pc`` when the reference filter is on;
-- measurement: ``seed`` only with noise, ``interp`` only with a delay (true or assumed).
+- measurement: ``seed`` only with noise, ``interp`` only with a delay (true or assumed)
+  and a fixed-step method (``rk4_events`` reads its delay line by its own interpolation);
+- ``observer.bound_on`` only with a bound (``observer.a_max``); ``solver.rest_velocity``
+  only for ``rk4_events`` with a friction model that can stick.
 
 Without compensation the observer still runs as a monitor: the logged a_hat, e, v_hat and
 e_v and the metric ``final_abs_e`` depend on its parameters although the row shows them
@@ -39,6 +42,9 @@ FRICTION_USES = {
     "lugre": ("Fc", "Fs", "Fv", "v_s", "sigma0", "sigma1"),
     "stick_slip": ("Fc", "Fs", "stick_band"),
 }
+
+#: Friction models with a stuck mode (fcomp.blocks.friction.can_stick).
+STICKING_MODELS = ("coulomb", "coulomb_viscous", "stick_slip")
 
 #: Predictors that read the delayed velocity through no L(s) filter.
 NO_FILTER_PREDICTORS = ("exact", "none")
@@ -79,8 +85,13 @@ def unused(p: SimParams) -> set[str]:
     m = p.measurement
     if m.noise_x == 0 and m.noise_v == 0:
         out.add("measurement.seed")
-    if m.delay == 0 and p.assumed_delay == 0:
+    events = p.solver.method == "rk4_events"
+    if (m.delay == 0 and p.assumed_delay == 0) or events:
         out.add("measurement.interp")
+    if p.observer.a_max is None:
+        out.add("observer.bound_on")
+    if not (events and fr.model in STICKING_MODELS):
+        out.add("solver.rest_velocity")
     return out
 
 

@@ -40,7 +40,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from fcomp.errors import ParameterError
-from fcomp.registry import CHOICES
+from fcomp.params import text_field_names
 
 META_KEY = b"fcomp"
 
@@ -119,8 +119,7 @@ def _atomic_write(table: pa.Table, path: Path, **options: Any) -> None:
 #: Columns that may hold only missing values in one file but are text when present: labels,
 #: and the parameters that name a model choice (null where they do not act on a run,
 #: fcomp.relevance).
-TEXT_COLUMNS = {"case", "message", "status", "row", "result", "metrics.signal",
-                "metrics.relative_to", *CHOICES}
+TEXT_COLUMNS = {"case", "message", "status", "row", "result", *text_field_names()}
 #: Columns of lists of numbers.
 LIST_COLUMNS = {"predictor.coeffs"}
 #: Columns that differ between two runs of the same simulation: a merged table that
