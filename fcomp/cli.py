@@ -124,6 +124,80 @@ def _with_progress(fn, quiet: bool):
 
 
 @app.command()
+def tune(
+    config: Annotated[Path, typer.Argument(help="Experiment config (TOML); every run is a cell.")],
+    param: Annotated[str, typer.Option(help="The parameter to tune, e.g. predictor.N.")],
+    bounds: Annotated[tuple[float, float], typer.Option(help="LOW HIGH of the search.")],
+    log: Annotated[bool, typer.Option("--log", help="Search in log10 of the parameter.")] = False,
+    objective: Annotated[str, typer.Option(
+        help="A metric to minimise (settling_time, rise_time, iae, ...) or 'stable' for "
+             "the largest value at which the run stays bounded and settles.")] = "settling_time",
+    grid: Annotated[int, typer.Option(help="Points of the coarse grid.")] = 9,
+    xtol: Annotated[Optional[float], typer.Option(
+        help="Tolerance of the refinement or bisection, in the search variable (log10 "
+             "units with --log); default 1e-3 of the search interval.")] = None,
+    where: Annotated[list[str], typer.Option(
+        help="Only the runs with this axis value, key=value (repeatable; the same key "
+             "twice: either value).")] = [],
+    out: Annotated[Path, typer.Option(help="Results directory.")] = Path("results"),
+    jobs: Annotated[int, typer.Option(help="Parallel workers.")] = 2,
+    backend: Annotated[str, typer.Option(help="loky, threading, sequential or dask.")] = "loky",
+    scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address.")] = None,
+    force: Annotated[bool, typer.Option(help="Rerun evaluations already done.")] = False,
+    format: Annotated[str, typer.Option("--format", help="text, markdown or csv.")] = "text",
+    quiet: Annotated[bool, typer.Option(help="No progress display.")] = False,
+) -> None:
+    """Tune one parameter for every cell of CONFIG; writes OUT/<name>/tuned.parquet.
+
+    A coarse grid, then a bounded scalar refinement (or, with --objective stable, a
+    bisection on the stability boundary). Evaluations are kept under OUT/<name>/runs/, so
+    a rerun resumes. Example: fcomp tune configs/table2.toml --param predictor.N --bounds
+    0.1 1000 --log --objective settling_time --where case=pade1
+    """
+    from fcomp import config as cfg
+    from fcomp.errors import ParameterError
+    from fcomp.overrides import parse_value
+    from fcomp.tune import TuneSpec, select, tune as run_tune
+    from fcomp.tune_report import FORMATS as TUNE_FORMATS, render_tuned
+
+    if format not in TUNE_FORMATS:
+        _fail(f"--format: unknown format {format!r}; allowed: {', '.join(TUNE_FORMATS)}")
+    try:
+        chosen: dict[str, list] = {}
+        for item in where:
+            if "=" not in item:
+                raise ParameterError(f"--where {item!r}: expected key=value")
+            key, value = (part.strip() for part in item.split("=", 1))
+            parsed = parse_value(value)
+            chosen.setdefault(key, []).extend(parsed if isinstance(parsed, list) else [parsed])
+        exp = select(cfg.load(config), chosen)
+        spec = TuneSpec(param, bounds[0], bounds[1], log=log, objective=objective, grid=grid,
+                        xtol=xtol)
+
+        def progress(round_: int, done: int, total: int) -> None:
+            if not quiet and sys.stderr.isatty():
+                typer.echo(f"\rround {round_}: {done}/{total} evaluations", err=True, nl=False)
+
+        with _terminate_as_interrupt(), warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=r".*tasks .*(cancelled|not used)",
+                                    category=UserWarning)
+            summary = run_tune(exp, spec, out, jobs=jobs, backend=backend,
+                               scheduler=scheduler, force=force, progress=progress)
+    except ParameterError as exc:
+        _fail(str(exc))
+    except KeyboardInterrupt:
+        _fail("interrupted; finished evaluations are kept, rerun the same command to resume",
+              130)
+    if not quiet and sys.stderr.isatty():
+        typer.echo("", err=True)
+    typer.echo(render_tuned(summary.table, summary.meta, format))
+    typer.echo(f"{len(summary.table)} cells: {summary.evaluations} evaluations "
+               f"({summary.ran} simulated) in {summary.rounds} rounds, "
+               f"{summary.wall_time:.1f} s -> {summary.out / 'tuned.parquet'}",
+               err=format == "csv")
+
+
+@app.command()
 def report(
     results: Annotated[Path, typer.Argument(help="A results directory (or one sweep's).")],
     format: Annotated[str, typer.Option("--format", help="text, markdown, csv or latex.")] = "text",
@@ -137,8 +211,11 @@ def report(
 
     if format not in FORMATS:
         _fail(f"--format: unknown format {format!r}; allowed: {', '.join(FORMATS)}")
-    if not find_results(results):
-        _fail(f"{results}: no metrics.parquet found (run fcomp sweep first)")
+    from fcomp.tune_report import find_tuned
+
+    if not find_results(results) and not find_tuned(results):
+        _fail(f"{results}: no metrics.parquet or tuned.parquet found "
+              "(run fcomp sweep or fcomp tune first)")
     try:
         text = make_report(results, format)
     except ParameterError as exc:
@@ -236,10 +313,14 @@ def _plot_run(result, path: Path) -> None:
 
 @app.command("plot")
 def plot_cmd(
-    config: Annotated[Path, typer.Argument(help="A plot config (configs/fig*.toml).")],
-    out: Annotated[Optional[Path], typer.Option(help="PNG path; default results/<name>.png")] = None,
+    config: Annotated[Path, typer.Argument(
+        help="A plot config (configs/fig*.toml), or a tuning result (tuned.parquet or its directory).")],
+    out: Annotated[Optional[Path], typer.Option(
+        help="PNG path; default results/<name>.png (tuning: tuned.png beside tuned.parquet)")] = None,
 ) -> None:
-    """Redraw a figure (the paper's Figures 6-9) from a plot config as a PNG.
+    """Redraw a figure (the paper's Figures 6-9) from a plot config as a PNG; or, given a
+    tuning result (OUT/<name>/ or its tuned.parquet), the objective against the tuned
+    parameter for each cell.
 
     Example: fcomp plot configs/fig6.toml --out results/fig6.png
     """
@@ -247,6 +328,18 @@ def plot_cmd(
     from fcomp.errors import ParameterError
     from fcomp.plot import figure
 
+    if config.suffix == ".parquet" or config.is_dir():
+        from fcomp.tune_plot import tuning_figure
+
+        try:
+            default = (config.parent if config.suffix == ".parquet" else config) / "tuned.png"
+            path = tuning_figure(config, out or default)
+        except ParameterError as exc:
+            _fail(str(exc))
+        except (OSError, ValueError) as exc:
+            _fail(f"cannot write the figure: {exc}")
+        typer.echo(f"wrote {path}")
+        return
     try:
         exp = cfg.load(config)
         path = figure(exp, out or Path("results") / f"{exp.name}.png")

@@ -17,6 +17,7 @@ import pandas as pd
 from fcomp import store
 from fcomp.paper import published
 from fcomp.table import TableLayout, cells, wide
+from fcomp.tune_report import find_tuned, tuned_report
 
 FORMATS = ("text", "markdown", "csv", "latex")
 METRIC_LABELS = {"rise_time": "Rise time (s)", "settling_time": "Settling time (s)",
@@ -124,9 +125,10 @@ def report(root: Path, fmt: str = "text") -> str:
             frames.append(table.assign(result=meta.get("name", path.parent.name)))
             continue
         parts.append(render(long, layout, fmt, title))
+    tuned = [tuned_report(path, fmt) for path in find_tuned(root)]  # fcomp.tune results
     if fmt == "csv":
         if not frames:
-            return ""
+            return "\n".join(tuned)
         table = pd.concat(frames, ignore_index=True)
         return table[["result", *[c for c in table.columns if c != "result"]]].to_csv(index=False)
-    return "\n".join(parts)
+    return "\n".join(parts + tuned)

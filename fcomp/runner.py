@@ -17,7 +17,7 @@ import time
 import traceback
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import pandas as pd
 
@@ -161,37 +161,43 @@ def _backend(jobs: int, backend: str, scheduler: str | None):
     return joblib.parallel_config(backend="dask"), -1, close
 
 
-def sweep(
-    exp: Experiment,
-    out: str | Path,
-    jobs: int = 2,
-    backend: str = "loky",
-    force: bool = False,
-    timeseries: bool = False,
-    scheduler: str | None = None,
-    progress: Callable[[int, int, dict[str, Any]], None] | None = None,
-) -> SweepSummary:
-    """Run every run of ``exp`` not yet in ``out/<name>``, then merge the tables.
-
-    Each finished run is persisted at once; failures (diverged or error) of this sweep and of
-    earlier, resumed ones are listed in the summary.
-    """
-    import joblib
-
-    start = time.perf_counter()
+def checked_target(out: str | Path, name: str, jobs: int, backend: str) -> Path:
+    """``out/<name>``, after refusing a bad worker count, an unknown backend or an output
+    directory that cannot be written (nothing is created)."""
     if jobs < 1:
         raise ParameterError(f"--jobs: must be at least 1 (got {jobs})")
     check_backend(backend)
-    target = Path(out) / exp.name
+    target = Path(out) / name
     try:
         store.check_writable(target)
     except OSError as exc:
         raise ParameterError(
             f"--out {out}: results directory is not writable ({exc.strerror})"
         ) from None
+    return target
+
+
+def execute(
+    runs: Sequence[Run],
+    target: Path,
+    jobs: int = 2,
+    backend: str = "loky",
+    force: bool = False,
+    timeseries: bool = False,
+    scheduler: str | None = None,
+    progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+    responses: bool = True,
+) -> tuple[int, int]:
+    """Simulate every run of ``runs`` that is not yet persisted under ``target`` (one file
+    per run, named by its hash) and re-measure those stored under other metric conventions;
+    returns (runs simulated, runs re-measured). Each finished run is persisted at once.
+    ``responses=False`` keeps no response files (a later change of conventions then
+    simulates those runs again instead of re-measuring them)."""
+    import joblib
+
     states = {} if force else store.run_states(target)
     todo, stale = [], []
-    for r in exp.runs:
+    for r in runs:
         state = states.get(r.run_hash)
         if state is None or (timeseries and not state["timeseries"] and state["status"] != "error"):
             todo.append(r)
@@ -212,7 +218,7 @@ def sweep(
                 results = par(joblib.delayed(run_one)(r, timeseries) for r in todo)
                 for i, (row, response, series) in enumerate(results, 1):
                     # before the row: a run on disk has its response and series
-                    if response is not None:
+                    if response is not None and responses:
                         store.write_response(target, row["run_hash"], response)
                     if series is not None:
                         store.write_timeseries(target, row["run_hash"], series)
@@ -221,11 +227,32 @@ def sweep(
                         progress(i, len(todo), row)
         finally:
             close()
+    return len(todo), remeasured
+
+
+def sweep(
+    exp: Experiment,
+    out: str | Path,
+    jobs: int = 2,
+    backend: str = "loky",
+    force: bool = False,
+    timeseries: bool = False,
+    scheduler: str | None = None,
+    progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+) -> SweepSummary:
+    """Run every run of ``exp`` not yet in ``out/<name>``, then merge the tables.
+
+    Each finished run is persisted at once; failures (diverged or error) of this sweep and of
+    earlier, resumed ones are listed in the summary.
+    """
+    start = time.perf_counter()
+    target = checked_target(out, exp.name, jobs, backend)
+    ran, remeasured = execute(exp.runs, target, jobs=jobs, backend=backend, force=force,
+                              timeseries=timeseries, scheduler=scheduler, progress=progress)
     df = merge(exp, target)
     failed = [_failure_line(exp, row) for _, row in df.iterrows() if row["status"] != "ok"]
-    return SweepSummary(target, len(exp.runs), len(todo),
-                        len(exp.runs) - len(todo) - remeasured, tuple(failed),
-                        time.perf_counter() - start, remeasured)
+    return SweepSummary(target, len(exp.runs), ran, len(exp.runs) - ran - remeasured,
+                        tuple(failed), time.perf_counter() - start, remeasured)
 
 
 def _failure_line(exp: Experiment, row) -> str:
@@ -254,4 +281,4 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
     return df
 
 
-__all__ = ["sweep", "run_one", "remeasure", "merge", "SweepSummary", "BACKENDS"]
+__all__ = ["sweep", "execute", "checked_target", "run_one", "remeasure", "merge", "SweepSummary", "BACKENDS"]

@@ -1,0 +1,69 @@
+"""The figure of a tuning result: the objective against the tuned parameter, for each cell.
+
+One panel per table row, one line per column value (T_d for the paper's tables) through the
+cell's evaluations; a star at the tuned value and a ring at the config's own value. With
+the objective ``stable`` the curve is 1 where the run ended ok and settled, 0 where not.
+Runs that diverged or lack the metric (+inf) are drawn as crosses on the panel's top edge.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from fcomp.table import axis_label
+from fcomp.tune import STABLE, read_tuned
+from fcomp.tune_report import tuned_cells
+
+
+def tuning_figure(result: str | Path, out: str | Path) -> Path:
+    """Draw the tuning result at ``result`` (tuned.parquet or its directory) as a PNG."""
+    from matplotlib.figure import Figure
+
+    df, meta = read_tuned(result)
+    spec = meta["tune"]
+    labels = tuned_cells(df, meta)
+    rows = list(dict.fromkeys(labels["row"]))
+    ncol = min(3, len(rows))
+    nrow = math.ceil(len(rows) / ncol)
+    fig = Figure(figsize=(4.2 * ncol, 2.8 * nrow), layout="constrained")
+    axes = fig.subplots(nrow, ncol, squeeze=False).ravel()
+    column = axis_label(meta.get("layout", {}).get("columns", "measurement.delay"))
+    for ax, row in zip(axes, rows):
+        part = df[(labels["row"] == row).to_numpy()]
+        tops = []
+        for (_, rec), col in zip(part.iterrows(), labels.loc[labels["row"] == row, "column"]):
+            x = np.asarray(rec["eval_values"], dtype=float)
+            y = np.asarray(rec["eval_objectives"], dtype=float)
+            finite = np.isfinite(y)
+            line, = ax.plot(x[finite], y[finite], ".-", lw=1, ms=3,
+                            label=f"{column}={col:g}" if isinstance(col, float) else str(col))
+            tops.append((x[~finite], line.get_color()))
+            if math.isfinite(rec["value"]) and math.isfinite(rec["objective"]):
+                ax.plot([rec["value"]], [rec["objective"]], "*", ms=10, color=line.get_color())
+            if math.isfinite(rec["config_objective"]):
+                ax.plot([rec["config_value"]], [rec["config_objective"]], "o", ms=7,
+                        mfc="none", color=line.get_color())
+        top = ax.get_ylim()[1]
+        for x, color in tops:
+            ax.plot(x, np.full(x.shape, top), "x", color=color, ms=4)
+        if spec["log"]:
+            ax.set_xscale("log")
+        ax.set_title(row, fontsize=8)
+        ax.set_xlabel(spec["param"], fontsize=8)
+        ax.set_ylabel("stable" if spec["objective"] == STABLE else spec["objective"], fontsize=8)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=6)
+    for ax in axes[len(rows):]:
+        ax.set_visible(False)
+    fig.suptitle(f"{meta.get('name')}: {spec['objective']} against {spec['param']} "
+                 "(star: tuned, ring: config, x: diverged or missing)", fontsize=9)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    return out
+
+
+__all__ = ["tuning_figure"]
