@@ -6,7 +6,8 @@ A config (docs/configs.md has the full format and a worked example) holds
 - ``[base]``: overrides of the Table 1 defaults, any parameter of fcomp.params;
 - ``[cases.NAME]``: named parameter presets, chosen by the ``case`` axis (the paper's rows);
 - ``[[sweep]]``: one or more blocks of axes; each block is a cartesian product and the runs
-  are the union of the blocks (a row without an observer does not multiply by k);
+  are the union of the blocks (a row without an observer does not multiply by k); an axis
+  may be a distribution, with ``samples`` and ``seed`` in its block (fcomp.sampling);
 - ``[[override]]``: per-cell overrides, ``where`` = axis values, ``set`` = parameters (the
   paper's N footnotes);
 - ``[table]``: the layout of the paper-style table (rows, column axis, metrics;
@@ -35,7 +36,8 @@ from fcomp.errors import ParameterError, lower_first, nearest
 from fcomp.params import (Metrics, SimParams, field_names, flatten, make_metrics, make_params,
                           run_hash, split_metrics)
 from fcomp.registry import METRIC_NAMES
-from fcomp.table import CASE, TableLayout, check_cells
+from fcomp.sampling import BLOCK_KEYS, Block, draw, split_block
+from fcomp.table import CASE, SAMPLE, TableLayout, check_cells
 
 
 class Override(BaseModel):
@@ -95,7 +97,7 @@ class Experiment:
     def axes(self) -> list[str]:
         seen: list[str] = []
         for block in self.spec.sweep:
-            seen += [a for a in block if a not in seen]
+            seen += [a for a in block if a not in seen and a not in BLOCK_KEYS]
         return seen
 
 
@@ -199,9 +201,19 @@ def _expand(spec: ConfigFile, where: str) -> list[Run]:
     for i, (cond, sets) in enumerate(overrides):
         _check_names(list(cond), where, f"override[{i}].where", axis=True)
         _check_names(list(sets), where, f"override[{i}].set")
-    all_axes = {a for block in spec.sweep for a in block}
+    blocks = [split_block(block, f"{where}: sweep[{b}]") for b, block in enumerate(spec.sweep)]
+    all_axes = {a for blk in blocks for a in blk.listed}
+    sampled = {a for blk in blocks for a in blk.sampled}
+    for name in (*spec.table.rows, spec.table.columns):
+        if name in sampled:
+            raise ParameterError(f"{where}: table: '{name}' is a sampled axis (the default "
+                                 "column is measurement.delay); set [table] rows and columns "
+                                 "to listed axes or fixed parameters")
     for i, (cond, _) in enumerate(overrides):
         for key in cond:
+            if key in sampled and key not in all_axes:
+                raise ParameterError(f"{where}: override[{i}].where: '{key}' is a sampled axis; "
+                                     "where matches listed values only")
             if key not in all_axes:
                 raise ParameterError(
                     f"{where}: override[{i}].where: '{key}' is not a sweep axis; "
@@ -210,10 +222,13 @@ def _expand(spec: ConfigFile, where: str) -> list[Run]:
     used = [0] * len(overrides)
     runs: list[Run] = []
     seen: dict[str, dict[str, Any]] = {}
-    for b, block in enumerate(spec.sweep):
-        axes = list(block)
-        for axis in axes:
+    for b, blk in enumerate(blocks):
+        block, axes = blk.listed, list(blk.listed)
+        for axis in [*axes, *blk.sampled]:
             _check_names([axis], where, f"sweep[{b}]", axis=True)
+        if CASE in blk.sampled:
+            raise ParameterError(f"{where}: sweep[{b}].case: the case cannot be sampled")
+        for axis in axes:
             if not isinstance(block[axis], list) or not block[axis]:
                 raise ParameterError(f"{where}: sweep[{b}].{axis}: an axis needs a non-empty list")
             for value in block[axis]:
@@ -222,8 +237,7 @@ def _expand(spec: ConfigFile, where: str) -> list[Run]:
                         f"{where}: sweep[{b}].{axis}: {value!r} is not a single value"
                         + (" (case values are names from [cases])" if axis == CASE else "")
                     )
-        for values in itertools.product(*(block[a] for a in axes)):
-            labels = dict(zip(axes, values))
+        for labels in _block_labels(blk):
             flat = dict(base)
             if CASE in labels:
                 case = labels[CASE]
@@ -233,7 +247,7 @@ def _expand(spec: ConfigFile, where: str) -> list[Run]:
                         f"allowed: {', '.join(cases) or '(none defined in [cases])'}"
                     )
                 flat.update(cases[case])
-            flat.update({k: v for k, v in labels.items() if k != CASE})
+            flat.update({k: v for k, v in labels.items() if k not in (CASE, SAMPLE)})
             for i, (cond, sets) in enumerate(overrides):
                 if all(labels.get(k, _MISSING) == v for k, v in cond.items()):
                     flat.update(sets)
@@ -260,6 +274,19 @@ def _expand(spec: ConfigFile, where: str) -> list[Run]:
 
 
 _MISSING = object()
+
+
+def _block_labels(blk: Block):
+    """The labels of a block's runs: its listed axes' cartesian product, the first axis
+    varying slowest; with sampled axes, each combination once per draw (label SAMPLE)."""
+    draws = draw(blk)
+    for values in itertools.product(*blk.listed.values()):
+        for i in range(blk.samples):
+            labels = dict(zip(blk.listed, values))
+            if draws:
+                labels.update({axis: values_[i] for axis, values_ in draws.items()})
+                labels[SAMPLE] = i
+            yield labels
 
 
 def single(path: str | Path | None, sets: dict[str, Any]) -> tuple[SimParams, Metrics]:

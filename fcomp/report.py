@@ -14,7 +14,7 @@ from typing import Any
 
 import pandas as pd
 
-from fcomp import store
+from fcomp import robust, store
 from fcomp.paper import published
 from fcomp.table import TableLayout, cells, wide
 from fcomp.tune_report import find_tuned, tuned_report
@@ -114,6 +114,15 @@ def report(root: Path, fmt: str = "text") -> str:
     for path in find_results(root):
         df, meta = store.read_table(path)
         layout = TableLayout(**meta.get("layout", {}))
+        if robust.is_sampled(df):  # sampled axes: quantiles over the draws (fcomp.robust)
+            name = meta.get("name", path.parent.name)
+            table = robust.summary(df, layout)
+            if fmt == "csv":
+                frames.append(table.assign(result=name))
+            else:
+                title = f"{name}: median [5 %, 95 %] over the samples"
+                parts.append(robust.render(table, layout, fmt, title))
+            continue
         long = result_cells(df, layout, meta.get("paper_table"))
         title = meta.get("name", path.parent.name)
         if meta.get("paper_table"):

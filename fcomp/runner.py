@@ -21,13 +21,13 @@ from typing import Any, Callable, Sequence
 
 import pandas as pd
 
-from fcomp import __version__, store
+from fcomp import __version__, robust, store
 from fcomp.config import Experiment, Run
 from fcomp.errors import ParameterError
 from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, response_metrics, result_metrics
 from fcomp.params import flatten, metrics_hash
 from fcomp.simulate import simulate
-from fcomp.table import CASE, paper_layout
+from fcomp.table import CASE, SAMPLE, paper_layout
 
 BACKENDS = ("loky", "threading", "sequential", "dask")
 SCHEDULER_ENV = "FCOMP_SCHEDULER"
@@ -267,6 +267,7 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
     from the current config, so a renamed case shows its new name."""
     order = {r.run_hash: i for i, r in enumerate(exp.runs)}
     cases = {r.run_hash: r.labels.get(CASE) for r in exp.runs}
+    samples = {r.run_hash: r.labels[SAMPLE] for r in exp.runs if SAMPLE in r.labels}
     with store.locked(target):
         df = store.read_runs(target, set(order))
         if df.empty:
@@ -274,10 +275,14 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
         df = df.assign(_order=df["run_hash"].map(order)).sort_values("_order")
         df = df.drop(columns="_order").reset_index(drop=True)
         df[CASE] = df["run_hash"].map(cases)
+        if samples:  # a config with sampled axes: its table is the summary over the draws
+            df[SAMPLE] = df["run_hash"].map(samples)
         meta = {"config": exp.source, "name": exp.name, "paper_table": exp.spec.paper_table,
-                "layout": exp.spec.table.model_dump(), "complete": len(df) == len(order)}
+                "layout": exp.spec.table.model_dump(), "complete": len(df) == len(order),
+                "sampled": bool(samples)}
+        table = (robust.summary if samples else paper_layout)(df, exp.spec.table)
         store.write_table(target / "metrics.parquet", df, meta)
-        store.write_table(target / "table.parquet", paper_layout(df, exp.spec.table), meta)
+        store.write_table(target / "table.parquet", table, meta)
     return df
 
 

@@ -21,6 +21,9 @@ from fcomp.paper import CASE_LABELS, TOLERANCE
 
 #: The name of the sweep axis that picks a case preset ([cases.NAME] of a config).
 CASE = "case"
+#: The label numbering a run's draw in a block with sampled axes (fcomp.sampling); runs
+#: that differ only in it share a table cell.
+SAMPLE = "sample"
 
 #: The paper prints no observer gain for its two rows without an observer.
 NO_OBSERVER_CASES = ("no_friction", "no_compensation")
@@ -53,7 +56,7 @@ def check_cells(runs: Iterable[tuple[dict, dict]], layout: TableLayout, where: s
     """Refuse two runs (labels, flattened parameters) that fall in the same table cell."""
     cells: dict[tuple, dict] = {}
     for labels, flat in runs:
-        key = cell_key(labels.get(CASE), flat, layout)
+        key = cell_key(labels.get(CASE), flat, layout) + (labels.get(SAMPLE),)
         if key in cells:
             a = ", ".join(f"{k}={v}" for k, v in cells[key].items())
             b = ", ".join(f"{k}={v}" for k, v in labels.items())
