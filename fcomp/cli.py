@@ -73,6 +73,9 @@ def sweep(
              "without it --backend dask starts a local cluster.")] = None,
     force: Annotated[bool, typer.Option(help="Rerun runs already done.")] = False,
     timeseries: Annotated[bool, typer.Option(help="Also store every run's time series.")] = False,
+    responses: Annotated[bool, typer.Option(
+        help="Keep each run's response (about 1 MB a run), so that changed metrics.* "
+             "re-measure instead of re-simulating; --no-responses for large sampled sweeps.")] = True,
     quiet: Annotated[bool, typer.Option(help="No progress bar.")] = False,
 ) -> None:
     """Run every simulation of CONFIG and write OUT/<name>/metrics.parquet and table.parquet.
@@ -93,7 +96,7 @@ def sweep(
             summary = _with_progress(
                 lambda progress: run_sweep(exp, out, jobs=jobs, backend=backend, force=force,
                                            timeseries=timeseries, scheduler=scheduler,
-                                           progress=progress), quiet)
+                                           progress=progress, responses=responses), quiet)
     except ParameterError as exc:
         _fail(str(exc))
     except KeyboardInterrupt:

@@ -239,16 +239,19 @@ def sweep(
     timeseries: bool = False,
     scheduler: str | None = None,
     progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+    responses: bool = True,
 ) -> SweepSummary:
     """Run every run of ``exp`` not yet in ``out/<name>``, then merge the tables.
 
     Each finished run is persisted at once; failures (diverged or error) of this sweep and of
-    earlier, resumed ones are listed in the summary.
+    earlier, resumed ones are listed in the summary. ``responses=False`` keeps no response
+    files (about 1 MB a run at a 1 ms log over 40 s; see execute).
     """
     start = time.perf_counter()
     target = checked_target(out, exp.name, jobs, backend)
     ran, remeasured = execute(exp.runs, target, jobs=jobs, backend=backend, force=force,
-                              timeseries=timeseries, scheduler=scheduler, progress=progress)
+                              timeseries=timeseries, scheduler=scheduler, progress=progress,
+                              responses=responses)
     df = merge(exp, target)
     failed = [_failure_line(exp, row) for _, row in df.iterrows() if row["status"] != "ok"]
     return SweepSummary(target, len(exp.runs), ran, len(exp.runs) - ran - remeasured,

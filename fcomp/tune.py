@@ -43,7 +43,8 @@ from scipy import optimize
 from fcomp import runner, store
 from fcomp.config import Experiment, Run
 from fcomp.errors import ParameterError, nearest
-from fcomp.params import METRICS_SECTION, SimParams, field_names, flatten, make_params, run_hash
+from fcomp.params import (METRICS_SECTION, SimParams, field_names, flatten, make_params,
+                          metrics_hash, run_hash)
 from fcomp.registry import METRIC_NAMES
 from fcomp.table import CASE
 
@@ -273,14 +274,21 @@ def tune(
             if progress is not None:
                 progress(_round, done, total)
 
-        ran += runner.execute(list(batch.values()), target, jobs=jobs, backend=backend,
-                              force=force, scheduler=scheduler, progress=tick,
-                              responses=False)[0]
-        for h in batch:
-            row = store.read_run(target, h)
+        # evaluations on disk under the same conventions are read, not planned again: the
+        # runner's planning reads the state of every stored run, once per round
+        for h, run in batch.items():
+            row = None if force else store.read_run(target, h)
+            if row is not None and row.get("metrics_hash") == metrics_hash(run.metrics):
+                rows[h] = row
+        missing = [r for h, r in batch.items() if h not in rows]
+        if missing:
+            ran += runner.execute(missing, target, jobs=jobs, backend=backend, force=force,
+                                  scheduler=scheduler, progress=tick, responses=False)[0]
+        for run in missing:
+            row = store.read_run(target, run.run_hash)
             if row is None:
-                raise RuntimeError(f"{target}: the evaluation {h} was not persisted")
-            rows[h] = row
+                raise RuntimeError(f"{target}: the evaluation {run.run_hash} was not persisted")
+            rows[run.run_hash] = row
         for (i, u), run in wanted.items():
             memo[i][u] = objective_of(rows[run.run_hash], spec)
         if rounds == 1:

@@ -142,3 +142,24 @@ def test_report_of_a_sampled_sweep(tmp_path):
     res = runner.invoke(app, ["report", str(tmp_path / "o"), "--format", "markdown"])
     assert res.exit_code == 0 and "median [5 %, 95 %]" in res.output
     assert "| k=1 | 0.1 | 4 |" in res.output, res.output
+
+
+def test_the_example_of_docs_configs_loads():
+    """The sampled block of docs/configs.md, with the cases it names, expands as described."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "configs.md").read_text()
+    block = text.split("## Sampled axes", 1)[1].split("```toml", 1)[1].split("```", 1)[0]
+    raw = config.tomllib.loads('name = "doc"\n[cases.pade1]\n"predictor.name" = "pade1"\n'
+                               '[cases.heun]\n"predictor.name" = "heun"\n' + block)
+    exp = config.from_dict(raw)
+    assert len(exp.runs) == 2 * 200
+    assert _draws(exp, "measurement.delay")[:200].tolist() == \
+        _draws(exp, "measurement.delay")[200:].tolist()
+
+
+def test_a_sweep_without_responses_keeps_none(tmp_path):
+    exp = _sampled({"friction.Fc": {"uniform": [3.0, 5.0]}}, 2)
+    s = sweep(exp, tmp_path, jobs=1, responses=False)
+    assert s.ran == 2 and not (s.out / "responses").exists()
+    assert len(list((s.out / "runs").glob("*.parquet"))) == 2
