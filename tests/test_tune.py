@@ -111,7 +111,7 @@ def test_settling_time_is_shortest_where_the_overshoot_equals_the_band(tmp_path)
     removes the overshoot but slows the rise. The 2 % settling time falls with w_pc until
     the peak reaches 1.02, then jumps up (it is read after the peak): the optimum is the w_pc
     at which the overshoot is exactly the band, found here on the transfer function."""
-    t = np.linspace(0.0, 10.0, 200001)
+    t = np.linspace(0.0, 10.0, 20001)  # 0.5 ms: the peak to 1e-6
     w_star = optimize.brentq(lambda w: _ramp_form_response(w, t).max() - 1.02, 2.0, 4.0,
                              xtol=1e-10)
     y = _ramp_form_response(w_star * (1 - 1e-9), t)
@@ -157,6 +157,7 @@ def _delay_margin(d: float) -> float:
     return min(T for T in delays if T > d)
 
 
+@pytest.mark.slow  # some 20 runs of 100 s: about 5 s on an idle machine
 def test_bisection_finds_the_delay_margin_of_a_mismatched_smith_loop(tmp_path):
     """The frictionless Smith loop whose model keeps d = 0.1 s is linear; it stays stable
     while the true delay is below the margin where a root of its characteristic function
