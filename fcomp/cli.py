@@ -100,6 +100,9 @@ def sweep(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress.")] = False,
     verbose: Annotated[bool, typer.Option(
         "--verbose", "-v", help="A line per finished run with its labels and metrics.")] = False,
+    responses: Annotated[bool, typer.Option(
+        help="Keep each run's response (about 1 MB a run), so that changed metrics.* "
+             "re-measure instead of re-simulating; --no-responses for large sampled sweeps.")] = True,
 ) -> None:
     """Run every simulation of CONFIG and write OUT/<name>/metrics.parquet and table.parquet.
 
@@ -121,7 +124,7 @@ def sweep(
         selection = parse_only(only)
         exp = select(whole, selection)
         if dry_run:
-            states = plan(exp, out / exp.name, force, timeseries).states()
+            states = plan(exp.runs, out / exp.name, force, timeseries).states()
             typer.echo(listing(exp, states, str(out / exp.name), len(whole.runs)))
             return
         mode = "off" if quiet else "bar" if sys.stderr.isatty() else "plain"
@@ -133,7 +136,8 @@ def sweep(
                                     category=UserWarning)
             summary = run_sweep(whole, out, jobs=jobs, backend=backend, force=force,
                                 timeseries=timeseries, scheduler=scheduler,
-                                progress=shown.update, notify=shown.notify, only=selection)
+                                progress=shown.update, notify=shown.notify, only=selection,
+                                responses=responses)
     except ParameterError as exc:
         _fail(str(exc))
     except KeyboardInterrupt:
@@ -156,6 +160,80 @@ def _summary_line(s, of: int) -> str:
 
 
 @app.command()
+def tune(
+    config: Annotated[Path, typer.Argument(help="Experiment config (TOML); every run is a cell.")],
+    param: Annotated[str, typer.Option(help="The parameter to tune, e.g. predictor.N.")],
+    bounds: Annotated[tuple[float, float], typer.Option(help="LOW HIGH of the search.")],
+    log: Annotated[bool, typer.Option("--log", help="Search in log10 of the parameter.")] = False,
+    objective: Annotated[str, typer.Option(
+        help="A metric to minimise (settling_time, rise_time, iae, ...) or 'stable' for "
+             "the largest value at which the run stays bounded and settles.")] = "settling_time",
+    grid: Annotated[int, typer.Option(help="Points of the coarse grid.")] = 9,
+    xtol: Annotated[Optional[float], typer.Option(
+        help="Tolerance of the refinement or bisection, in the search variable (log10 "
+             "units with --log); default 1e-3 of the search interval.")] = None,
+    where: Annotated[list[str], typer.Option(
+        help="Only the runs with this axis value, key=value (repeatable; the same key "
+             "twice: either value).")] = [],
+    out: Annotated[Path, typer.Option(help="Results directory.")] = Path("results"),
+    jobs: Annotated[int, typer.Option(help="Parallel workers.")] = 2,
+    backend: Annotated[str, typer.Option(help="loky, threading, sequential or dask.")] = "loky",
+    scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address.")] = None,
+    force: Annotated[bool, typer.Option(help="Rerun evaluations already done.")] = False,
+    format: Annotated[str, typer.Option("--format", help="text, markdown or csv.")] = "text",
+    quiet: Annotated[bool, typer.Option(help="No progress display.")] = False,
+) -> None:
+    """Tune one parameter for every cell of CONFIG; writes OUT/<name>/tuned.parquet.
+
+    A coarse grid, then a bounded scalar refinement (or, with --objective stable, a
+    bisection on the stability boundary). Evaluations are kept under OUT/<name>/runs/, so
+    a rerun resumes. Example: fcomp tune configs/table2.toml --param predictor.N --bounds
+    0.1 1000 --log --objective settling_time --where case=pade1
+    """
+    from fcomp import config as cfg
+    from fcomp.errors import ParameterError
+    from fcomp.overrides import parse_value
+    from fcomp.tune import TuneSpec, select, tune as run_tune
+    from fcomp.tune_report import FORMATS as TUNE_FORMATS, render_tuned
+
+    if format not in TUNE_FORMATS:
+        _fail(f"--format: unknown format {format!r}; allowed: {', '.join(TUNE_FORMATS)}")
+    try:
+        chosen: dict[str, list] = {}
+        for item in where:
+            if "=" not in item:
+                raise ParameterError(f"--where {item!r}: expected key=value")
+            key, value = (part.strip() for part in item.split("=", 1))
+            parsed = parse_value(value)
+            chosen.setdefault(key, []).extend(parsed if isinstance(parsed, list) else [parsed])
+        exp = select(cfg.load(config), chosen)
+        spec = TuneSpec(param, bounds[0], bounds[1], log=log, objective=objective, grid=grid,
+                        xtol=xtol)
+
+        def progress(round_: int, done: int, total: int) -> None:
+            if not quiet and sys.stderr.isatty():
+                typer.echo(f"\rround {round_}: {done}/{total} evaluations", err=True, nl=False)
+
+        with _terminate_as_interrupt(), warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=r".*tasks .*(cancelled|not used)",
+                                    category=UserWarning)
+            summary = run_tune(exp, spec, out, jobs=jobs, backend=backend,
+                               scheduler=scheduler, force=force, progress=progress)
+    except ParameterError as exc:
+        _fail(str(exc))
+    except KeyboardInterrupt:
+        _fail("interrupted; finished evaluations are kept, rerun the same command to resume",
+              130)
+    if not quiet and sys.stderr.isatty():
+        typer.echo("", err=True)
+    typer.echo(render_tuned(summary.table, summary.meta, format))
+    typer.echo(f"{len(summary.table)} cells: {summary.evaluations} evaluations "
+               f"({summary.ran} simulated) in {summary.rounds} rounds, "
+               f"{summary.wall_time:.1f} s -> {summary.out / 'tuned.parquet'}",
+               err=format == "csv")
+
+
+@app.command()
 def report(
     results: Annotated[Path, typer.Argument(
         metavar="RESULTS", help="A results directory (or one sweep's).")],
@@ -173,8 +251,11 @@ def report(
     from fcomp.errors import ParameterError
     from fcomp.report import find_results, report as make_report
 
-    if not find_results(results):
-        _fail(f"{results}: no metrics.parquet found (run fcomp sweep first)")
+    from fcomp.tune_report import find_tuned
+
+    if not find_results(results) and not find_tuned(results):
+        _fail(f"{results}: no metrics.parquet or tuned.parquet found "
+              "(run fcomp sweep or fcomp tune first)")
     if width is None:
         width = shutil.get_terminal_size((100, 24)).columns
     try:
@@ -278,8 +359,10 @@ def run(
 def plot_cmd(
     source: Annotated[str, typer.Argument(
         metavar="CONFIG|RESULTS",
-        help="A plot config (a file or a shipped name, fig6 ... fig9), or a sweep's results "
-             "directory RESULTS/NAME to draw its metrics.", show_default=False)],
+        help="A plot config (a file or a shipped name, fig6 ... fig9), a sweep's results "
+             "directory RESULTS/NAME to draw its metrics, or a tuning result (tuned.parquet "
+             "or its directory) to draw the objective against the tuned parameter.",
+        show_default=False)],
     out: Annotated[Optional[Path], typer.Option(
         help="Figure file (.png, .pdf or .svg); default results/<name>.png for a config, "
              "RESULTS/NAME/<metric>-<x>.png for results.")] = None,
@@ -299,9 +382,23 @@ def plot_cmd(
     Example: fcomp plot results/table2 --metric settling_time --x measurement.delay --hue case
     """
     from fcomp.errors import ParameterError
+    from fcomp.tune_report import TUNED_FILE
 
+    target = Path(source)
+    if target.name == TUNED_FILE or ((target / TUNED_FILE).is_file()
+                                     and not (target / "metrics.parquet").is_file()):
+        from fcomp.tune_plot import tuning_figure
+
+        try:
+            default = (target.parent if target.suffix == ".parquet" else target) / "tuned.png"
+            path = tuning_figure(target, out or default)
+        except ParameterError as exc:
+            _fail(str(exc))
+        except (OSError, ValueError) as exc:
+            _fail(f"cannot write the figure: {exc}")
+        typer.echo(f"wrote {path}")
+        return
     try:
-        target = Path(source)
         if (target / "metrics.parquet").is_file() or target.suffix == ".parquet":
             from fcomp.overrides import parse_only
             from fcomp.sweep_plot import metric_figure, only_rows, read_metrics

@@ -24,10 +24,11 @@ from typing import Any
 
 import pandas as pd
 
-from fcomp import store
+from fcomp import robust, store
 from fcomp.paper import TOLERANCE, published
 from fcomp.registry import REPORT_FORMATS as FORMATS
 from fcomp.table import TableLayout, axis_label, cells
+from fcomp.tune_report import find_tuned, tuned_report
 
 METRIC_LABELS = {"rise_time": "Rise time (s)", "settling_time": "Settling time (s)",
                  "steady_state": "Steady state"}
@@ -282,6 +283,15 @@ def report(root: Path, fmt: str = "text", width: int | None = None) -> str:
     for path in find_results(root):
         df, meta = store.read_table(path)
         layout = TableLayout(**meta.get("layout", {}))
+        if robust.is_sampled(df):  # sampled axes: quantiles over the draws (fcomp.robust)
+            name = meta.get("name", path.parent.name)
+            table = robust.summary(df, layout)
+            if fmt == "csv":
+                frames.append(table.assign(result=name))
+            else:
+                title = f"{name}: median [5 %, 95 %] over the samples"
+                parts.append(robust.render(table, layout, fmt, title))
+            continue
         long = result_cells(df, layout, meta.get("paper_table"))
         if fmt == "csv":
             frames.append(long.assign(result=meta.get("name", path.parent.name),
@@ -289,14 +299,15 @@ def report(root: Path, fmt: str = "text", width: int | None = None) -> str:
             continue
         parts.append(render(long, layout, fmt, _title(meta, path, long), width,
                             meta.get("paper_table")))
+    tuned = [tuned_report(path, fmt) for path in find_tuned(root)]  # fcomp.tune results
     if fmt == "csv":
         if not frames:
-            return ""
+            return "\n".join(tuned)
         table = pd.concat(frames, ignore_index=True)
-        first = ["result", "row"]
+        first = [c for c in ("result", "row") if c in table.columns]
         rest = [c for c in table.columns if c not in first]
         return table[first + rest].to_csv(index=False)
-    return "\n".join(parts)
+    return "\n".join(parts + tuned)
 
 
 __all__ = ["FORMATS", "report", "render", "find_results", "result_cells", "number"]

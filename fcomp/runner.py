@@ -23,11 +23,11 @@ import traceback
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import pandas as pd
 
-from fcomp import __version__, store
+from fcomp import __version__, robust, store
 from fcomp.config import Experiment, Run
 from fcomp.errors import ParameterError
 from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, response_metrics, result_metrics
@@ -36,7 +36,7 @@ from fcomp.provenance import provenance
 from fcomp.registry import BACKENDS
 from fcomp.relevance import acting
 from fcomp.simulate import simulate
-from fcomp.table import CASE, paper_layout
+from fcomp.table import CASE, SAMPLE, paper_layout
 
 SCHEDULER_ENV = "FCOMP_SCHEDULER"
 
@@ -71,14 +71,14 @@ class Plan:
         return out | {r.run_hash: "to run" for r in self.todo}
 
 
-def plan(exp: Experiment, target: Path, force: bool = False,
+def plan(runs: Sequence[Run], target: Path, force: bool = False,
          timeseries: bool = False) -> Plan:
-    """Which runs of ``exp`` are to simulate, to measure again or done in ``target``
+    """Which of ``runs`` are to simulate, to measure again or done in ``target``
     (OUT/<name>): a run is redone when it is not on disk (or ``force``), or when
     ``timeseries`` wants its missing series (not for runs that ended in an error)."""
     states = {} if force else store.run_states(target)
     todo, stale, done = [], [], []
-    for r in exp.runs:
+    for r in runs:
         state = states.get(r.run_hash)
         if state is None or (timeseries and not state["timeseries"] and state["status"] != "error"):
             todo.append(r)
@@ -162,8 +162,11 @@ def remeasure(run: Run, target: Path) -> bool:
 COMPILING = "compiling the kernel (first run only; this takes a minute or two)"
 
 
-def warm_up(notify: Callable[[str], None] | None = None) -> None:
-    """Compile (or load from numba's cache) the kernel once before workers start.
+def warm_up(notify: Callable[[str], None] | None = None,
+            methods: set[str] | frozenset[str] = frozenset({"rk4"})) -> None:
+    """Compile (or load from numba's cache) the kernel of each of ``methods`` once, in this
+    process, before any worker starts: workers then load it from the cache instead of
+    compiling the same kernel at once.
 
     ``notify`` is told :data:`COMPILING` when numba starts compiling, i.e. when its cache
     cannot serve the kernel (numba's "numba:compile" event fires on cache misses only)."""
@@ -181,8 +184,9 @@ def warm_up(notify: Callable[[str], None] | None = None) -> None:
             pass
 
     with event.install_listener("numba:compile", Compiling()):
-        simulate({"solver.horizon": 0.01, "solver.step": 1e-3, "solver.log_interval": 1e-3,
-                  "measurement.delay": 0.0})
+        for method in sorted(methods):
+            simulate({"solver.horizon": 0.01, "solver.step": 1e-3, "solver.log_interval": 1e-3,
+                      "measurement.delay": 0.0, "solver.method": method})
 
 
 #: Wall seconds before a pool of loky workers runs its first simulation: each worker is a
@@ -291,6 +295,87 @@ def _backend(jobs: int, backend: str, scheduler: str | None):
     return joblib.parallel_config(backend="dask"), -1, close
 
 
+def checked_target(out: str | Path, name: str, jobs: int, backend: str) -> Path:
+    """``out/<name>``, after refusing a bad worker count, an unknown backend or an output
+    directory that cannot be written (nothing is created)."""
+    effective_jobs(jobs)
+    check_backend(backend)
+    target = Path(out) / name
+    try:
+        store.check_writable(target)
+    except OSError as exc:
+        raise ParameterError(
+            f"--out {out}: results directory is not writable ({exc.strerror})"
+        ) from None
+    return target
+
+
+@dataclass(frozen=True)
+class Execution:
+    """What :func:`execute` did: runs simulated and re-measured, and how they ran."""
+
+    ran: int
+    remeasured: int
+    backend: str = ""  # "" when nothing was simulated
+    workers: int = 0
+
+
+def execute(
+    runs: Sequence[Run],
+    target: Path,
+    jobs: int = 2,
+    backend: str = "auto",
+    force: bool = False,
+    timeseries: bool = False,
+    scheduler: str | None = None,
+    progress: Callable[[int, int, dict[str, Any] | None], None] | None = None,
+    notify: Callable[[str], None] | None = None,
+    responses: bool = True,
+) -> Execution:
+    """Simulate every run of ``runs`` that is not yet persisted under ``target`` (one file
+    per run, named by its hash) and re-measure those stored under other metric
+    conventions. Each finished run is persisted at once. ``progress(done, total, row)`` is
+    called once with ``(0, total, None)`` before anything runs, then after every finished
+    run; ``notify`` receives messages such as :data:`COMPILING`; ``jobs`` reads as joblib's
+    n_jobs (-1: all cores). ``responses=False`` keeps no response files (a later change of
+    conventions then simulates those runs again instead of re-measuring them)."""
+    import joblib
+
+    jobs = effective_jobs(jobs)
+    todo_plan = plan(runs, target, force, timeseries)
+    todo = list(todo_plan.todo)
+    remeasured = 0
+    for r in todo_plan.stale:  # in the driver: reading a response and measuring it takes ms
+        if remeasure(r, target):
+            remeasured += 1
+        else:
+            todo.append(r)
+    if not todo:
+        return Execution(0, remeasured)
+    if progress is not None:
+        progress(0, len(todo), None)
+    warm_up(notify, {r.params.solver.method for r in todo})
+    used, workers = choose_backend(backend, jobs, todo)
+    ctx, n_jobs, close = _backend(workers, used, scheduler)
+    try:
+        with ctx:
+            par = joblib.Parallel(n_jobs=n_jobs, return_as="generator_unordered")
+            results = par(joblib.delayed(run_one)(r, timeseries) for r in todo)
+            for i, (row, response, series) in enumerate(results, 1):
+                # before the row: a run on disk has its response and series
+                if response is not None and responses:
+                    store.write_response(target, row["run_hash"], response)
+                if series is not None:
+                    store.write_timeseries(target, row["run_hash"], series,
+                                           {"provenance": provenance()})
+                store.write_run(target, row)
+                if progress is not None:
+                    progress(i, len(todo), row)
+    finally:
+        close()
+    return Execution(len(todo), remeasured, used, workers)
+
+
 def sweep(
     exp: Experiment,
     out: str | Path,
@@ -302,69 +387,32 @@ def sweep(
     progress: Callable[[int, int, dict[str, Any] | None], None] | None = None,
     notify: Callable[[str], None] | None = None,
     only: dict[str, list[Any]] | None = None,
+    responses: bool = True,
 ) -> SweepSummary:
-    """Run every run of ``exp`` not yet in ``out/<name>``, then merge the tables.
+    """Run every run of ``exp`` not yet in ``out/<name>`` (:func:`execute`), then merge
+    the tables.
 
-    Each finished run is persisted at once; failures (diverged or error) of this sweep and of
-    earlier, resumed ones are listed in the summary. ``progress(done, total, row)`` is
-    called once with ``(0, total, None)`` before anything runs, then after every finished
-    run with its row; ``notify`` receives messages such as :data:`COMPILING`. ``jobs``
-    reads as joblib's n_jobs (-1: all cores). ``only`` runs a subset (fcomp.selection);
-    the tables are still those of every run of ``exp`` on disk.
+    Failures (diverged or error) of this sweep and of earlier, resumed ones are listed in
+    the summary. ``only`` runs a subset (fcomp.selection); the tables are still those of
+    every run of ``exp`` on disk. ``responses=False`` keeps no response files (about 1 MB
+    a run at a 1 ms log over 40 s).
     """
-    import joblib
-
     from fcomp.selection import select
 
     start = time.perf_counter()
     whole, exp = exp, select(exp, only or {})
-    jobs = effective_jobs(jobs)
-    check_backend(backend)
-    target = Path(out) / exp.name
-    try:
-        store.check_writable(target)
-    except OSError as exc:
-        raise ParameterError(
-            f"--out {out}: results directory is not writable ({exc.strerror})"
-        ) from None
-    todo_plan = plan(exp, target, force, timeseries)
-    todo = list(todo_plan.todo)
-    remeasured = 0
-    for r in todo_plan.stale:  # in the driver: reading a response and measuring it takes ms
-        if remeasure(r, target):
-            remeasured += 1
-        else:
-            todo.append(r)
-    used, workers = "", 0
-    if todo:
-        if progress is not None:
-            progress(0, len(todo), None)
-        warm_up(notify)
-        used, workers = choose_backend(backend, jobs, todo)
-        ctx, n_jobs, close = _backend(workers, used, scheduler)
-        try:
-            with ctx:
-                par = joblib.Parallel(n_jobs=n_jobs, return_as="generator_unordered")
-                results = par(joblib.delayed(run_one)(r, timeseries) for r in todo)
-                for i, (row, response, series) in enumerate(results, 1):
-                    # before the row: a run on disk has its response and series
-                    if response is not None:
-                        store.write_response(target, row["run_hash"], response)
-                    if series is not None:
-                        store.write_timeseries(target, row["run_hash"], series,
-                                               {"provenance": provenance()})
-                    store.write_run(target, row)
-                    if progress is not None:
-                        progress(i, len(todo), row)
-        finally:
-            close()
+    target = checked_target(out, exp.name, jobs, backend)
+    done = execute(exp.runs, target, jobs=jobs, backend=backend, force=force,
+                   timeseries=timeseries, scheduler=scheduler, progress=progress,
+                   notify=notify, responses=responses)
     df = merge(whole, target)
     chosen = {r.run_hash for r in exp.runs}
     failed = [_failure_line(exp, row) for _, row in df.iterrows()
               if row["status"] != "ok" and row["run_hash"] in chosen]
-    return SweepSummary(target, len(exp.runs), len(todo),
-                        len(exp.runs) - len(todo) - remeasured, tuple(failed),
-                        time.perf_counter() - start, remeasured, used, workers)
+    return SweepSummary(target, len(exp.runs), done.ran,
+                        len(exp.runs) - done.ran - done.remeasured, tuple(failed),
+                        time.perf_counter() - start, done.remeasured, done.backend,
+                        done.workers)
 
 
 def _failure_line(exp: Experiment, row) -> str:
@@ -379,6 +427,7 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
     from the current config, so a renamed case shows its new name."""
     order = {r.run_hash: i for i, r in enumerate(exp.runs)}
     cases = {r.run_hash: r.labels.get(CASE) for r in exp.runs}
+    samples = {r.run_hash: r.labels[SAMPLE] for r in exp.runs if SAMPLE in r.labels}
     with store.locked(target):
         df = store.read_runs(target, set(order))
         if df.empty:
@@ -386,13 +435,16 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
         df = df.assign(_order=df["run_hash"].map(order)).sort_values("_order")
         df = df.drop(columns="_order").reset_index(drop=True)
         df[CASE] = df["run_hash"].map(cases)
+        if samples:  # a config with sampled axes: its table is the summary over the draws
+            df[SAMPLE] = df["run_hash"].map(samples)
         meta = {"config": exp.source, "name": exp.name, "paper_table": exp.spec.paper_table,
                 "layout": exp.spec.table.model_dump(), "complete": len(df) == len(order),
-                "provenance": provenance()}
+                "sampled": bool(samples), "provenance": provenance()}
+        table = (robust.summary if samples else paper_layout)(df, exp.spec.table)
         store.write_table(target / "metrics.parquet", df, meta)
-        store.write_table(target / "table.parquet", paper_layout(df, exp.spec.table), meta)
+        store.write_table(target / "table.parquet", table, meta)
     return df
 
 
-__all__ = ["sweep", "plan", "run_one", "remeasure", "merge", "choose_backend", "SweepSummary",
-           "Plan", "BACKENDS"]
+__all__ = ["sweep", "execute", "checked_target", "plan", "run_one", "remeasure", "merge",
+           "choose_backend", "SweepSummary", "Execution", "Plan", "BACKENDS"]
