@@ -32,6 +32,9 @@ def _names(dotted: str):
 #: Memory guards: the decimated log and the delay-line buffers are allocated up front.
 MAX_LOG_ROWS = 2e7  # 2e7 rows x 13 columns x 8 bytes = 2 GB
 MAX_DELAY_STEPS = 1e7
+#: Time guard: RK4 steps of one run (horizon / step). At the kernel's 0.2-1 us a step this
+#: is 4 to 17 minutes of one core; the paper's runs take 4e5 (Table 2) to 1.6e6 (Table 3).
+MAX_STEPS = 1e9
 
 _STRICT = ConfigDict(extra="forbid", frozen=True, strict=True)  # "3" or true is no number
 
@@ -199,6 +202,18 @@ class SimParams(BaseModel):
             raise ValueError(
                 f"solver.horizon: {s.horizon:g} is shorter than one step "
                 f"(solver.step = {s.step:g})"
+            )
+        if s.horizon + 0.5 * s.step == s.horizon:  # the RK4 midpoint stage would not move
+            raise ValueError(
+                f"solver.step: {s.step:g} s is too small to advance time in floating point "
+                f"(t = {s.horizon:g} + step/2 rounds to {s.horizon:g}); the limit is "
+                f"{MAX_STEPS:.0e} steps per run"
+            )
+        if s.horizon / s.step > MAX_STEPS:
+            raise ValueError(
+                f"solver.horizon: {s.horizon:g} s at solver.step = {s.step:g} s is "
+                f"{s.horizon / s.step:.3g} steps, above the limit of {MAX_STEPS:.0e} steps "
+                "per run; use a larger step or a shorter horizon"
             )
         if not _is_multiple(s.horizon, s.step):
             raise ValueError(

@@ -64,7 +64,9 @@ def test_sweep_then_report(small_config, tmp_path):
          ["override[0].set", "observer.g"]),
         ('name = "x"\n[base]\n"reference.amplitude" = inf\n', ["reference.amplitude"]),
         ('name = "x"\n[base]\n"solver.horizon" = 1e-5\n', ["solver.step"]),
-        ('name = "x"\n[base]\n"solver.horizon" = 1e12\n', ["solver.log_interval"]),
+        ('name = "x"\n[base]\n"solver.horizon" = 5e4\n', ["solver.log_interval"]),
+        ('name = "x"\n[base]\n"solver.horizon" = 1e6\n', ["solver.horizon", "1e+10 steps"]),
+        ('name = "x"\n[base]\n"solver.horizon" = 1e12\n', ["solver.step", "advance time"]),
         ('name = "x"\n[[sweep]]\n"measurement.delay" = 0.1\n', ["non-empty list"]),
     ],
 )
