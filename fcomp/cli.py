@@ -1,8 +1,10 @@
 """The ``fcomp`` command line: a thin typer layer over fcomp's library API.
 
 Exit codes: 0 success, 1 some runs failed (or the reproduction check regressed), 2 a usage
-or config error (one line on stderr naming the file and key, never a traceback), 130 when
-interrupted (finished runs are kept; rerun the command to resume).
+or config error, or a results directory that cannot be used (one line on stderr naming the
+file and key or the path, never a traceback), 130 when interrupted (finished runs are kept;
+rerun the command to resume). The console script (fcomp_entry) handles an interrupt while
+the modules load; each command that writes handles it while it works (:func:`_interrupts`).
 """
 
 from __future__ import annotations
@@ -48,18 +50,48 @@ def main(
     """fcomp: the paper's Figure 1 closed loop, its sweeps and its tables."""
 
 
+#: Signals that end a command like Ctrl-C: a kill, a closed terminal.
+_STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+
+
 @contextlib.contextmanager
-def _terminate_as_interrupt():
-    """While a sweep runs, SIGTERM ends it like Ctrl-C (finished runs are kept); after it,
-    the previous handling is back, so a late SIGTERM during shutdown is no traceback."""
+def _interrupts(message: str = "interrupted"):
+    """While a command works, Ctrl-C, SIGTERM and SIGHUP raise KeyboardInterrupt (so that
+    files being written are removed and workers stopped), which ends the command with one
+    line and exit 130. A signal ignored on entry (nohup) stays ignored; afterwards the
+    previous handling is back, so a late signal during shutdown is no traceback."""
     def handler(signum, frame):
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, handler)
+    previous = {signal.SIGINT: signal.signal(signal.SIGINT, signal.default_int_handler)}
+    for sig in _STOP_SIGNALS:
+        if signal.getsignal(sig) is not signal.SIG_IGN:
+            previous[sig] = signal.signal(sig, handler)
     try:
         yield
+    except KeyboardInterrupt:
+        _fail(message, 130)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, h in previous.items():
+            signal.signal(sig, h)
+
+
+@contextlib.contextmanager
+def _one_line_warnings():
+    """Warnings about stored files (fcomp.errors.RunFileWarning) as one line each on stderr;
+    joblib's warning that the runs in flight were cancelled left out (the interrupt's own
+    line says what happened to them)."""
+    from fcomp.errors import RunFileWarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        typer.echo(f"fcomp: warning: {message}", err=True)
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=r".*tasks .*(cancelled|not used)",
+                                category=UserWarning)
+        warnings.simplefilter("always", RunFileWarning)
+        warnings.showwarning = show
+        yield
 
 
 @app.command()
@@ -83,24 +115,21 @@ def sweep(
     from fcomp.errors import ParameterError
     from fcomp.runner import sweep as run_sweep
 
-    try:
-        exp = cfg.load(config)
-        with _terminate_as_interrupt(), warnings.catch_warnings():
-            # on an interrupt joblib warns that the runs in flight were cancelled; the
-            # one-line message below says what happened to them
-            warnings.filterwarnings("ignore", message=r".*tasks .*(cancelled|not used)",
-                                    category=UserWarning)
-            summary = _with_progress(
-                lambda progress: run_sweep(exp, out, jobs=jobs, backend=backend, force=force,
-                                           timeseries=timeseries, scheduler=scheduler,
-                                           progress=progress), quiet)
-    except ParameterError as exc:
-        _fail(str(exc))
-    except KeyboardInterrupt:
-        _fail("interrupted; finished runs are kept, rerun the same command to resume", 130)
+    with _interrupts("interrupted; finished runs are kept, rerun the same command to resume"):
+        try:
+            exp = cfg.load(config)
+            with _one_line_warnings():
+                summary = _with_progress(
+                    lambda progress: run_sweep(exp, out, jobs=jobs, backend=backend,
+                                               force=force, timeseries=timeseries,
+                                               scheduler=scheduler, progress=progress), quiet)
+        except ParameterError as exc:
+            _fail(str(exc))
     measured = f"{summary.remeasured} re-measured (not run), " if summary.remeasured else ""
-    typer.echo(f"{summary.total} runs: {summary.ran} ran, {measured}{summary.skipped} already "
-               f"done, {len(summary.failed)} failed; {summary.wall_time:.1f} s -> {summary.out}")
+    others = f"{summary.others} done by another sweep, " if summary.others else ""
+    typer.echo(f"{summary.total} runs: {summary.ran} ran, {measured}{others}{summary.skipped} "
+               f"already done, {len(summary.failed)} failed; {summary.wall_time:.1f} s -> "
+               f"{summary.out}")
     for line in summary.failed:
         typer.echo(f"  failed {line}", err=True)
     if summary.failed:
@@ -196,7 +225,9 @@ def run(
         if path is not None and not os.access(path.resolve().parent, os.W_OK):
             _fail(f"{option} {path}: directory {path.resolve().parent} is not writable "
                   "or does not exist")  # before the run, not after it
-    result = simulate(params)
+    with _interrupts():
+        result = simulate(params)
+        _run_outputs(result, timeseries, plot)
     metrics = result_metrics(result, conventions)
     out = {"status": result.status, **metrics, "wall_time": result.wall_time}
     if json_out:
@@ -205,18 +236,26 @@ def run(
     else:
         for k, v in out.items():
             typer.echo(f"{k:>14}: {v:.6g}" if isinstance(v, float) else f"{k:>14}: {v}")
-    try:
-        if timeseries is not None:
-            result.to_pandas().to_parquet(timeseries)
-        if plot is not None:
-            _plot_run(result, plot)
-    except (OSError, ValueError) as exc:
-        _fail(f"cannot write output: {exc}")
     if result.status != "ok":
         raise typer.Exit(1)
 
 
-def _plot_run(result, path: Path) -> None:
+def _run_outputs(result, timeseries: Optional[Path], plot: Optional[Path]) -> None:
+    """The files of ``fcomp run``, each written whole or not at all (fcomp.store)."""
+    from fcomp import store
+    from fcomp.errors import OutputError
+
+    try:
+        if timeseries is not None:
+            store.write_parquet(timeseries, result.data)
+        if plot is not None:
+            with store.atomic_file(plot) as fh:
+                _plot_run(result, fh)
+    except OutputError as exc:
+        _fail(str(exc))
+
+
+def _plot_run(result, fh) -> None:
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(7.5, 8), layout="constrained")
@@ -231,7 +270,7 @@ def _plot_run(result, path: Path) -> None:
         ax.legend(fontsize=7)
         ax.grid(True, alpha=0.3)
     axes[-1].set_xlabel("t [s]")
-    fig.savefig(path, dpi=110)
+    fig.savefig(fh, format="png", dpi=110)
 
 
 @app.command("plot")
@@ -247,13 +286,14 @@ def plot_cmd(
     from fcomp.errors import ParameterError
     from fcomp.plot import figure
 
-    try:
-        exp = cfg.load(config)
-        path = figure(exp, out or Path("results") / f"{exp.name}.png")
-    except ParameterError as exc:
-        _fail(str(exc))
-    except (OSError, ValueError) as exc:
-        _fail(f"cannot write the figure: {exc}")
+    with _interrupts():
+        try:
+            exp = cfg.load(config)
+            path = figure(exp, out or Path("results") / f"{exp.name}.png")
+        except ParameterError as exc:
+            _fail(str(exc))
+        except (OSError, ValueError) as exc:
+            _fail(f"cannot write the figure: {exc}")
     typer.echo(f"wrote {path}")
 
 

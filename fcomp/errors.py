@@ -1,4 +1,6 @@
-"""The one exception type for bad input, and the formatting of its one-line messages."""
+"""The exception types for bad input and a bad setup, and the formatting of their one-line
+messages. The command line turns a ParameterError (and so an OutputError) into one line on
+stderr and exit code 2, and shows a RunFileWarning as one line."""
 
 from __future__ import annotations
 
@@ -10,6 +12,22 @@ from pydantic import ValidationError
 
 class ParameterError(ValueError):
     """A parameter or config value is invalid; the message names it and what is allowed."""
+
+
+class OutputError(ParameterError):
+    """Results cannot be written or read where the user asked (a full disk, a folder that is
+    not writable, a name too long, a link out of a results directory): a problem of the
+    setup, not of a run; the message names the path and the operating system's reason."""
+
+    @classmethod
+    def writing(cls, path: object, exc: OSError) -> "OutputError":
+        """'PATH: cannot write (REASON)' for an OSError met while writing PATH."""
+        return cls(f"{path}: cannot write ({exc.strerror or exc})")
+
+
+class RunFileWarning(UserWarning):
+    """A stored run file is not what fcomp writes for its run (copied over another, edited,
+    cut short): it is not counted as done, and its run is computed again."""
 
 
 def nearest(name: str, valid: Iterable[str], n: int = 3) -> str:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fcomp import store
 from fcomp.config import Experiment
 from fcomp.errors import ParameterError
 from fcomp.packing import LOG_COLUMNS
@@ -75,6 +76,6 @@ def figure(exp: Experiment, out: str | Path) -> Path:
     if spec.title:
         fig.suptitle(spec.title, fontsize=10)
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
+    with store.atomic_file(out) as fh:  # whole or not at all, even on Ctrl-C
+        fig.savefig(fh, format="png", dpi=110)
     return out

@@ -10,13 +10,15 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import pandas as pd
+from pydantic import BaseModel, ConfigDict, ValidationError
 
 from fcomp import store
+from fcomp.errors import ParameterError, lower_first
 from fcomp.paper import published
-from fcomp.table import TableLayout, cells, wide
+from fcomp.table import CASE, TableLayout, cells, wide
 
 FORMATS = ("text", "markdown", "csv", "latex")
 METRIC_LABELS = {"rise_time": "Rise time (s)", "settling_time": "Settling time (s)",
@@ -26,6 +28,44 @@ METRIC_LABELS = {"rise_time": "Rise time (s)", "settling_time": "Settling time (
 def result_cells(df: pd.DataFrame, layout: TableLayout, paper_table: int | None) -> pd.DataFrame:
     """The long-form cells of a result, beside the published Table ``paper_table`` if any."""
     return cells(df, layout, published(paper_table) if paper_table else None)
+
+
+class ResultMeta(BaseModel):
+    """The metadata fcomp writes with a merged table (fcomp.runner.merge); keys added by
+    other versions are ignored."""
+
+    model_config = ConfigDict(extra="ignore", frozen=True)
+    name: str
+    config: str = ""
+    paper_table: Literal[2, 3] | None = None
+    layout: TableLayout = TableLayout()
+    complete: bool = True
+
+
+def read_result(path: Path) -> tuple[pd.DataFrame, ResultMeta]:
+    """A metrics.parquet and its metadata, checked: a ParameterError naming the file when the
+    metadata is not what fcomp writes or a column the report needs (status, the layout's
+    rows, columns and metrics) is missing or not numeric where numbers are needed."""
+    df, raw = store.read_table(path)
+    try:
+        meta = ResultMeta.model_validate(raw)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(p) for p in err["loc"])
+        raise ParameterError(f"{path}: its metadata is not what fcomp writes ({where}: "
+                             f"{lower_first(err['msg'])})") from None
+    layout = meta.layout
+    needed = ["status", *layout.rows, layout.columns, *layout.metrics]
+    missing = [c for c in dict.fromkeys(needed) if c not in df.columns]
+    if missing:
+        raise ParameterError(f"{path}: lacks the column{'s' if len(missing) > 1 else ''} "
+                             f"{', '.join(missing)} that its table layout needs")
+    for c in [layout.columns, *layout.metrics]:
+        if not pd.api.types.is_numeric_dtype(df[c]):
+            raise ParameterError(f"{path}: column {c} holds {df[c].dtype}, not numbers")
+    if CASE in layout.rows and not df[CASE].map(lambda v: v is None or isinstance(v, str)).all():
+        raise ParameterError(f"{path}: column {CASE} holds values that are not names")
+    return df, meta
 
 
 def find_results(root: Path) -> list[Path]:
@@ -111,17 +151,17 @@ def report(root: Path, fmt: str = "text") -> str:
     parts = []
     frames = []
     for path in find_results(root):
-        df, meta = store.read_table(path)
-        layout = TableLayout(**meta.get("layout", {}))
-        long = result_cells(df, layout, meta.get("paper_table"))
-        title = meta.get("name", path.parent.name)
-        if meta.get("paper_table"):
+        df, meta = read_result(path)
+        layout = meta.layout
+        long = result_cells(df, layout, meta.paper_table)
+        title = meta.name
+        if meta.paper_table:
             n_in = int(long["within"].sum())
-            title += f" vs paper Table {meta['paper_table']} (ours (paper diff)); " \
+            title += f" vs paper Table {meta.paper_table} (ours (paper diff)); " \
                      f"{n_in}/{len(long)} cells within tolerance"
         if fmt == "csv":
-            table = wide(long, layout, with_paper=bool(meta.get("paper_table")))
-            frames.append(table.assign(result=meta.get("name", path.parent.name)))
+            table = wide(long, layout, with_paper=bool(meta.paper_table))
+            frames.append(table.assign(result=meta.name))
             continue
         parts.append(render(long, layout, fmt, title))
     if fmt == "csv":

@@ -11,20 +11,17 @@ from pathlib import Path
 
 import pandas as pd
 
-from fcomp import store
 from fcomp.paper import TOLERANCE
-from fcomp.report import find_results, result_cells
-from fcomp.table import TableLayout
+from fcomp.report import find_results, read_result, result_cells
 
 
 def paper_cells(root: Path) -> dict[str, pd.DataFrame]:
     """Long-form cells (ours, paper, diff, within) of each paper-table result under root."""
     out = {}
     for path in find_results(root):
-        df, meta = store.read_table(path)
-        if meta.get("paper_table"):
-            layout = TableLayout(**meta.get("layout", {}))
-            out[meta["name"]] = result_cells(df, layout, meta["paper_table"])
+        df, meta = read_result(path)
+        if meta.paper_table:
+            out[meta.name] = result_cells(df, meta.layout, meta.paper_table)
     return out
 
 

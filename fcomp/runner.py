@@ -6,11 +6,19 @@ The runs go through joblib (``loky`` processes by default, ``dask`` for a cluste
 tables at the end. A diverged or failing run is a row with its status, not a lost sweep.
 A run on disk whose metric conventions differ from the config's is measured again from its
 stored response, without simulating it again.
+
+A run is computed once even when two sweeps share a directory: the driver claims each run
+before handing it to a worker (fcomp.outdir.Claims) and skips, then waits for, runs that
+another process has claimed. Workers end with their driver (fcomp.workers), no more are
+started than there are runs, and the runs in flight when a worker process dies (killed by
+the system) are each run once more, alone in a fresh worker; one that kills that worker too
+is recorded as an error.
 """
 
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
 import os
 import time
@@ -21,13 +29,14 @@ from typing import Any, Callable
 
 import pandas as pd
 
-from fcomp import __version__, store
+from fcomp import __version__, outdir, store
 from fcomp.config import Experiment, Run
 from fcomp.errors import ParameterError
 from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, response_metrics, result_metrics
 from fcomp.params import flatten, metrics_hash
 from fcomp.simulate import simulate
 from fcomp.table import CASE, paper_layout
+from fcomp.workers import WorkerDied, init_worker, run_alone
 
 BACKENDS = ("loky", "threading", "sequential", "dask")
 SCHEDULER_ENV = "FCOMP_SCHEDULER"
@@ -44,6 +53,7 @@ class SweepSummary:
     failed: tuple[str, ...]  # "labels: status (message)" per failed run
     wall_time: float
     remeasured: int = 0  # runs measured again from their stored response, not simulated
+    others: int = 0  # runs another process computed while this sweep waited for them
 
 
 def measured_row(run: Run, metrics: dict[str, float]) -> dict[str, Any]:
@@ -76,27 +86,38 @@ def run_one(run: Run, timeseries: bool = False):
     except Exception as exc:  # a bug in one run must not kill the sweep
         metrics, status, t_fail = empty_metrics(), "error", math.nan
         message = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+    row = _row(run, metrics, status, message, t_fail, time.perf_counter() - start)
+    return row, response, series
+
+
+def _row(run: Run, metrics: dict[str, float], status: str, message: str, t_fail: float,
+         wall_time: float) -> dict[str, Any]:
     row = measured_row(run, metrics)
     row.update(
         status=status,
         message=message,
         t_fail=t_fail,
-        wall_time=time.perf_counter() - start,
+        wall_time=wall_time,
         run_hash=run.run_hash,
         fcomp_version=__version__,
     )
-    return row, response, series
+    return row
+
+
+def run_schema(run: Run):
+    """The schema of ``run``'s file in runs/ (fcomp.store.run_schema of its row)."""
+    return store.run_schema(_row(run, empty_metrics(), "ok", "", math.nan, math.nan))
 
 
 def remeasure(run: Run, target: Path) -> bool:
     """Measure a persisted run again under the run's metric conventions, from its stored
     response; False when the row or the response is not on disk (the run must be redone)."""
-    old = store.read_run(target, run.run_hash)
+    old = store.read_run(target, run.run_hash, run_schema(run))
     if old is None:
         return False
     if old["status"] == "ok":
         response = store.read_response(target, run.run_hash)
-        if response is None:
+        if response is None or not set(RESPONSE_COLUMNS) <= set(response):
             return False
         metrics = response_metrics(run.params, response, run.metrics)
     else:
@@ -132,6 +153,9 @@ def _backend(jobs: int, backend: str, scheduler: str | None):
     """(joblib config context, n_jobs, cleanup) for a backend name."""
     import joblib
 
+    if backend == "loky":  # workers that leave Ctrl-C to this process, end with it
+        return (joblib.parallel_config(backend="loky", initializer=init_worker,
+                                       initargs=(os.getpid(),)), jobs, lambda: None)
     if backend != "dask":
         name, n = ("threading", 1) if backend == "sequential" else (backend, jobs)
         return joblib.parallel_config(backend=name), n, lambda: None
@@ -143,8 +167,12 @@ def _backend(jobs: int, backend: str, scheduler: str | None):
         if scheduler:
             client = Client(scheduler, timeout="20s")
         else:
+            # workers that leave Ctrl-C to this process (fcomp.workers.dask_setup), do not
+            # warn of each task it cancels, and the scheduler's HTTP server on a free port
+            # rather than a warning when 8787 is taken
             cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+                                   dashboard_address=":0", silence_logs=logging.ERROR,
+                                   preload=["fcomp.workers"])
             client = Client(cluster)
     except (OSError, ValueError, TimeoutError) as exc:
         raise ParameterError(
@@ -152,13 +180,30 @@ def _backend(jobs: int, backend: str, scheduler: str | None):
         ) from None
 
     def close() -> None:  # a second Ctrl-C or SIGTERM here must not leave the cluster up
-        with contextlib.suppress(Exception, KeyboardInterrupt):
-            client.close()
-        if cluster is not None:
+        with _quiet_logs("distributed"):
             with contextlib.suppress(Exception, KeyboardInterrupt):
-                cluster.close()
+                client.close()
+            if cluster is not None:
+                with contextlib.suppress(Exception, KeyboardInterrupt):
+                    cluster.close()
 
     return joblib.parallel_config(backend="dask"), -1, close
+
+
+@contextlib.contextmanager
+def _quiet_logs(name: str):
+    """No log lines from the logger ``name``'s handlers for a while: while a local cluster
+    shuts down after an interrupt, distributed reports each worker it has to kill (busy in
+    the kernel, it does not stop when asked); the interrupt's one line says enough."""
+    handlers = list(logging.getLogger(name).handlers)
+    levels = [h.level for h in handlers]
+    for h in handlers:
+        h.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        for h, level in zip(handlers, levels):
+            h.setLevel(level)
 
 
 def sweep(
@@ -174,22 +219,20 @@ def sweep(
     """Run every run of ``exp`` not yet in ``out/<name>``, then merge the tables.
 
     Each finished run is persisted at once; failures (diverged or error) of this sweep and of
-    earlier, resumed ones are listed in the summary.
+    earlier, resumed ones are listed in the summary. A run file that is not what fcomp
+    writes for its run does not count as done (a RunFileWarning names it). Problems of the
+    results directory (not writable, a name too long, links out of it, a write that fails)
+    raise fcomp.errors.OutputError naming the path, before any run where they can be seen.
     """
-    import joblib
-
     start = time.perf_counter()
     if jobs < 1:
         raise ParameterError(f"--jobs: must be at least 1 (got {jobs})")
     check_backend(backend)
     target = Path(out) / exp.name
-    try:
-        store.check_writable(target)
-    except OSError as exc:
-        raise ParameterError(
-            f"--out {out}: results directory is not writable ({exc.strerror})"
-        ) from None
-    states = {} if force else store.run_states(target)
+    outdir.check_writable(target, outdir.RUN_FOLDERS if timeseries else outdir.RUN_FOLDERS[:2])
+    outdir.check_links(target)
+    schemas = {r.run_hash: run_schema(r) for r in exp.runs}
+    states = {} if force else store.run_states(target, schemas)
     todo, stale = [], []
     for r in exp.runs:
         state = states.get(r.run_hash)
@@ -203,29 +246,121 @@ def sweep(
             remeasured += 1
         else:
             todo.append(r)
+    work = _Work(target, schemas, force, timeseries, progress, len(todo))
     if todo:
         warm_up()
-        ctx, n_jobs, close = _backend(jobs, backend, scheduler)
-        try:
-            with ctx:
-                par = joblib.Parallel(n_jobs=n_jobs, return_as="generator_unordered")
-                results = par(joblib.delayed(run_one)(r, timeseries) for r in todo)
-                for i, (row, response, series) in enumerate(results, 1):
-                    # before the row: a run on disk has its response and series
-                    if response is not None:
-                        store.write_response(target, row["run_hash"], response)
-                    if series is not None:
-                        store.write_timeseries(target, row["run_hash"], series)
-                    store.write_run(target, row)
-                    if progress is not None:
-                        progress(i, len(todo), row)
-        finally:
-            close()
+        with outdir.Claims(target) as work.claims:
+            _compute(todo, work, jobs, backend, scheduler)
     df = merge(exp, target)
     failed = [_failure_line(exp, row) for _, row in df.iterrows() if row["status"] != "ok"]
-    return SweepSummary(target, len(exp.runs), len(todo),
-                        len(exp.runs) - len(todo) - remeasured, tuple(failed),
-                        time.perf_counter() - start, remeasured)
+    return SweepSummary(target, len(exp.runs), work.ran,
+                        len(exp.runs) - work.ran - work.others - remeasured, tuple(failed),
+                        time.perf_counter() - start, remeasured, work.others)
+
+
+@dataclass
+class _Work:
+    """The driver's bookkeeping of the runs it computes."""
+
+    target: Path
+    schemas: dict[str, Any]
+    force: bool
+    timeseries: bool
+    progress: Callable[[int, int, dict[str, Any]], None] | None
+    total: int
+    claims: Any = None  # fcomp.outdir.Claims while computing
+    ran: int = 0
+    others: int = 0
+
+    def persist(self, row: dict[str, Any], response, series) -> None:
+        """Write a finished run (its response and series before its row: a run on disk has
+        them) and let its claim go."""
+        h = row["run_hash"]
+        if response is not None:
+            store.write_response(self.target, h, response)
+        if series is not None:
+            store.write_timeseries(self.target, h, series)
+        store.write_run(self.target, row)
+        self.claims.release(h)
+        self.ran += 1
+        if self.progress is not None:
+            self.progress(self.ran + self.others, self.total, row)
+
+    def done_elsewhere(self, run: Run) -> bool:
+        """Whether another process has stored ``run`` as this sweep would have (same
+        conventions; with its time series when they are asked for)."""
+        state = store.run_state(self.target, run.run_hash, self.schemas[run.run_hash])
+        return state is not None and state["metrics_hash"] == metrics_hash(run.metrics) and (
+            not self.timeseries or state["timeseries"] or state["status"] == "error")
+
+
+def _compute(todo: list[Run], work: _Work, jobs: int, backend: str,
+             scheduler: str | None) -> None:
+    """Compute ``todo``: rounds over the runs not yet handed out; the runs in flight when a
+    worker died, once more each, alone; then the runs other processes had claimed, once
+    they let them go (done there: counted, not computed; else computed here)."""
+    pending, deferred = list(todo), []
+    while pending:
+        skipped, lost, pending = _round(pending, work, jobs, backend, scheduler)
+        deferred += skipped
+        for r in lost:
+            try:
+                row, response, series = run_alone(run_one, r, work.timeseries)
+            except WorkerDied as exc:
+                row, response, series = _row(
+                    r, empty_metrics(), "error",
+                    f"its worker process died twice ({exc}), as when the system kills a "
+                    "process that uses too much memory; not retried again",
+                    math.nan, math.nan), None, None
+            work.persist(row, response, series)
+        if not pending:
+            for r in deferred:
+                work.claims.wait(r.run_hash)  # until the other process has stored it, or ended
+                if work.done_elsewhere(r):
+                    work.claims.release(r.run_hash)
+                    work.others += 1
+                else:
+                    pending.append(r)
+            deferred = []
+
+
+def _round(runs: list[Run], work: _Work, jobs: int, backend: str, scheduler: str | None):
+    """One joblib pass over ``runs``; returns (runs another process holds, runs in flight
+    when a worker process died, runs not reached because of it)."""
+    import joblib
+    from joblib.externals.loky import BrokenProcessPool
+
+    held_elsewhere: list[Run] = []
+    in_flight: dict[str, Run] = {}
+    reached = 0
+
+    def tasks():  # consumed lazily by joblib: each run is claimed just before it is handed out
+        nonlocal reached
+        for r in runs:
+            reached += 1
+            if not work.claims.take(r.run_hash):
+                held_elsewhere.append(r)
+            elif not work.force and work.done_elsewhere(r):
+                work.claims.release(r.run_hash)
+                work.others += 1
+            else:
+                in_flight[r.run_hash] = r
+                yield joblib.delayed(run_one)(r, work.timeseries)
+
+    ctx, n_jobs, close = _backend(min(jobs, len(runs)), backend, scheduler)
+    try:
+        with ctx:
+            # batch_size=1: a worker that dies takes only the runs handed to it with it
+            par = joblib.Parallel(n_jobs=n_jobs, return_as="generator_unordered", batch_size=1)
+            with contextlib.closing(par(tasks())) as results:
+                for row, response, series in results:
+                    in_flight.pop(row["run_hash"])
+                    work.persist(row, response, series)
+    except BrokenProcessPool:  # a loky worker died (Dask reruns a lost task itself)
+        return held_elsewhere, list(in_flight.values()), runs[reached:]
+    finally:
+        close()
+    return held_elsewhere, [], []
 
 
 def _failure_line(exp: Experiment, row) -> str:
@@ -240,8 +375,9 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
     from the current config, so a renamed case shows its new name."""
     order = {r.run_hash: i for i, r in enumerate(exp.runs)}
     cases = {r.run_hash: r.labels.get(CASE) for r in exp.runs}
-    with store.locked(target):
-        df = store.read_runs(target, set(order))
+    schemas = {r.run_hash: run_schema(r) for r in exp.runs}
+    with outdir.locked(target):
+        df = store.read_runs(target, set(order), schemas)
         if df.empty:
             return df
         df = df.assign(_order=df["run_hash"].map(order)).sort_values("_order")
@@ -254,4 +390,4 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
     return df
 
 
-__all__ = ["sweep", "run_one", "remeasure", "merge", "SweepSummary", "BACKENDS"]
+__all__ = ["sweep", "run_one", "run_schema", "remeasure", "merge", "SweepSummary", "BACKENDS"]

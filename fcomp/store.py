@@ -11,6 +11,13 @@ Layout of ``OUT/<config name>/``:
   metric; its schema metadata holds the config's TOML text.
 - ``table.parquet``: the same numbers in the paper's layout (fcomp.report.paper_layout).
 - ``timeseries/<hash>.parquet``: optional time series.
+- ``.lock`` and ``.claims``: the lock of the merged tables and the claims of runs in
+  progress (fcomp.outdir, which also checks a directory before a sweep writes into it).
+
+A run file counts as done only if it is what fcomp writes for its run: its ``run_hash``
+column is its name and its schema is the run's (:func:`run_schema`); any other file is
+reported (fcomp.errors.RunFileWarning) and its run computed again. A write that fails
+raises fcomp.errors.OutputError naming the file, and leaves no partial file behind.
 
 This is the only module that touches pyarrow, and the only one that converts missing
 values: a row handed to it holds None or NaN for a missing number; on disk a missing value
@@ -20,20 +27,20 @@ is null; read back, a missing number is NaN and a missing text None (pandas' con
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import json
 import math
 import os
 import tempfile
+import warnings
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, BinaryIO, Iterator, Mapping
 
 import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from fcomp.errors import ParameterError
+from fcomp.errors import OutputError, ParameterError, RunFileWarning
 
 META_KEY = b"fcomp"
 
@@ -46,11 +53,15 @@ def response_dir(out: Path) -> Path:
     return out / "responses"
 
 
-def run_states(out: Path) -> dict[str, dict[str, Any]]:
+def run_states(out: Path, expected: Mapping[str, pa.Schema] | None = None
+               ) -> dict[str, dict[str, Any]]:
     """What is on disk of each persisted run: run_hash -> {"status", "metrics_hash",
     "response", "timeseries"} (the last two: whether those files are there). A run file cut
     short by a crash of the machine does not count, so its run is redone; reading two
-    columns of each file costs about 0.6 ms a run."""
+    columns of each file costs about 0.7 ms a run (1 ms with ``expected``).
+
+    With ``expected`` (run hash -> the schema fcomp writes for that run, :func:`run_schema`)
+    only those runs are read, and a file whose schema is another is not counted either."""
     d = run_dir(out)
     if not d.is_dir():
         return {}
@@ -58,8 +69,11 @@ def run_states(out: Path) -> dict[str, dict[str, Any]]:
     series = {p.stem for p in (out / "timeseries").glob("*.parquet") if _footer_ok(p)}
     states: dict[str, dict[str, Any]] = {}
     for p in d.glob("*.parquet"):
-        table = _read(p, ["status", "metrics_hash"])  # dropped at once: a thousand held
-        if table is None:  # tables cost ~100 MB
+        if expected is not None and p.stem not in expected:
+            continue
+        table = _read_run_file(p, ["status", "metrics_hash"],
+                               None if expected is None else expected[p.stem])
+        if table is None:  # dropped at once: a thousand held tables cost ~100 MB
             continue
         states[p.stem] = {
             "status": table.column("status").to_pylist()[0],
@@ -68,6 +82,80 @@ def run_states(out: Path) -> dict[str, dict[str, Any]]:
             "timeseries": p.stem in series,
         }
     return states
+
+
+def run_state(out: Path, run_hash: str, schema: pa.Schema) -> dict[str, Any] | None:
+    """{"status", "metrics_hash", "timeseries"} of one run on disk if its file is what fcomp
+    writes for it, else None (without a warning: another sweep may be writing it)."""
+    table = _read_run_file(run_dir(out) / f"{run_hash}.parquet", ["status", "metrics_hash"],
+                           schema, warn=False)
+    if table is None:
+        return None
+    return {"status": table.column("status").to_pylist()[0],
+            "metrics_hash": table.column("metrics_hash").to_pylist()[0],
+            "timeseries": _footer_ok(out / "timeseries" / f"{run_hash}.parquet")}
+
+
+def run_schema(row: dict[str, Any]) -> pa.Schema:
+    """The schema :func:`write_run` gives ``row`` (a run's row, or a template of it with
+    values of the same types): what a run file of that run must have. The schema depends
+    only on the names and Python types of the values; it is built once per such signature
+    (2 ms each, seconds for a thousand runs otherwise)."""
+    key = tuple((k, type(v)) for k, v in row.items())
+    schema = _SCHEMAS.get(key)
+    if schema is None:
+        schema = _SCHEMAS[key] = _run_table(row).schema
+    return schema
+
+
+_SCHEMAS: dict[tuple, pa.Schema] = {}
+
+
+def _schema_problem(found: pa.Schema, expected: pa.Schema) -> str | None:
+    have = {f.name: f.type for f in found}
+    want = {f.name: f.type for f in expected}
+    missing = [n for n in want if n not in have]
+    if missing:
+        return f"lacks the column{'s' if len(missing) > 1 else ''} {', '.join(missing[:3])}" + \
+            (f" and {len(missing) - 3} more" if len(missing) > 3 else "")
+    extra = [n for n in have if n not in want]
+    if extra:
+        return f"has columns fcomp does not write ({', '.join(extra[:3])})"
+    for name, t in want.items():
+        if have[name] != t:
+            return f"column {name} is {have[name]}, not {t}"
+    return None
+
+
+def _read_run_file(path: Path, columns: list[str] | None, schema: pa.Schema | None,
+                   warn: bool = True) -> pa.Table | None:
+    """``columns`` (None: all) of a run file that is what fcomp writes for the run its name
+    gives (one row, its run_hash column equal to its name, ``schema`` unless None), else
+    None with a RunFileWarning naming the file and what is wrong with it."""
+    try:
+        f = pq.ParquetFile(path)
+        if schema is not None:
+            problem = _schema_problem(f.schema_arrow, schema)
+        elif "run_hash" not in f.schema_arrow.names:
+            problem = "has no run_hash column"
+        else:
+            problem = None
+        if problem is None:
+            wanted = None if columns is None else list(dict.fromkeys([*columns, "run_hash"]))
+            table = f.read(columns=wanted)
+            held = table.column("run_hash").to_pylist()
+            if len(held) != 1:
+                problem = f"holds {len(held)} rows, not one"
+            elif held[0] != path.stem:
+                problem = f"holds run {held[0]}, not {path.stem} (copied over it?)"
+    except (pa.ArrowInvalid, OSError, KeyError) as exc:
+        problem = f"unreadable ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})"
+    if problem is None:
+        return table
+    if warn and path.exists():
+        warnings.warn(f"{path}: {problem}; not taken as that run's result (a sweep computes "
+                      "it again)", RunFileWarning, stacklevel=3)
+    return None
 
 
 def _footer_ok(path: Path) -> bool:
@@ -94,17 +182,33 @@ def _read(path: Path, columns: list[str] | None = None) -> pa.Table | None:
         return None
 
 
-def _atomic_write(table: pa.Table, path: Path, **options: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+@contextlib.contextmanager
+def atomic_file(path: Path) -> Iterator[BinaryIO]:
+    """A binary file that becomes ``path`` only once complete: written under a temporary
+    name in the same folder (created exclusively, so never through a link nor over another
+    file) and renamed over ``path``; removed on any error or interrupt. An OSError (a full
+    disk, a folder not writable) is an OutputError naming ``path``."""
+    path = Path(path)
     try:
-        pq.write_table(table, tmp, **options)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        raise OutputError.writing(path, exc) from None
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            yield fh
         os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
             os.unlink(tmp)
+        if isinstance(exc, OSError):
+            raise OutputError.writing(path, exc) from None
         raise
+
+
+def _atomic_write(table: pa.Table, path: Path, **options: Any) -> None:
+    with atomic_file(path) as fh:
+        pq.write_table(table, fh, **options)
 
 
 #: Columns that may hold only missing values in one file but are text when present.
@@ -138,14 +242,18 @@ def write_run(out: Path, row: dict[str, Any]) -> None:
 
     Built with ``from_pylist`` rather than through pandas: a quarter of the cost (1 ms instead
     of 5 ms, a few per cent of a short Coulomb run) and the same schema."""
+    _atomic_write(_run_table(row), run_dir(out) / f"{row['run_hash']}.parquet")
+
+
+def _run_table(row: dict[str, Any]) -> pa.Table:
     table = pa.Table.from_pylist([_missing_to_null(row)])
-    table = table.cast(pa.schema([f.with_type(_column_type(f)) for f in table.schema]))
-    _atomic_write(table, run_dir(out) / f"{row['run_hash']}.parquet")
+    return table.cast(pa.schema([f.with_type(_column_type(f)) for f in table.schema]))
 
 
-def read_run(out: Path, run_hash: str) -> dict[str, Any] | None:
-    """One persisted run's row (missing values as None), or None if it cannot be read."""
-    table = _read(run_dir(out) / f"{run_hash}.parquet")
+def read_run(out: Path, run_hash: str, schema: pa.Schema | None = None) -> dict[str, Any] | None:
+    """One persisted run's row (missing values as None), or None if it cannot be read or is
+    not what fcomp writes for that run (with ``schema``: of that schema)."""
+    table = _read_run_file(run_dir(out) / f"{run_hash}.parquet", None, schema)
     return None if table is None else table.to_pylist()[0]
 
 
@@ -171,8 +279,16 @@ def write_timeseries(out: Path, run_hash: str, data: dict[str, Any]) -> None:
     _atomic_write(_to_table(df), out / "timeseries" / f"{run_hash}.parquet")
 
 
-def read_runs(out: Path, hashes: set[str] | None = None) -> pd.DataFrame:
-    """All per-run rows under ``out`` (optionally only ``hashes``), streamed file by file.
+def write_parquet(path: Path, data: dict[str, Any]) -> None:
+    """Columns of equal length as one Parquet file at ``path``, written whole or not at all
+    (``fcomp run --timeseries``)."""
+    _atomic_write(pa.table({k: np.asarray(v) for k, v in data.items()}), Path(path))
+
+
+def read_runs(out: Path, hashes: set[str] | None = None,
+              expected: Mapping[str, pa.Schema] | None = None) -> pd.DataFrame:
+    """All per-run rows under ``out`` (optionally only ``hashes``; with ``expected``, only
+    those runs and only files of their schema), streamed file by file.
 
     Each file is read, turned into Python rows and dropped before the next: a thousand
     one-row Arrow tables held at once cost the driver about 100 MB, their rows about 20 MB
@@ -180,10 +296,13 @@ def read_runs(out: Path, hashes: set[str] | None = None) -> pd.DataFrame:
     files = sorted(run_dir(out).glob("*.parquet"))
     if hashes is not None:
         files = [f for f in files if f.stem in hashes]
+    if expected is not None:
+        files = [f for f in files if f.stem in expected]
     rows: list[dict[str, Any]] = []
     floats: set[str] = set()
     for f in files:
-        table = _read(f)  # an unreadable file is a run to redo, not a row
+        # an unreadable or foreign file is a run to redo, not a row
+        table = _read_run_file(f, None, None if expected is None else expected[f.stem])
         if table is not None:
             rows.extend(table.to_pylist())
             floats.update(fl.name for fl in table.schema if pa.types.is_floating(fl.type))
@@ -212,27 +331,11 @@ def read_table(path: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
     raw = (table.schema.metadata or {}).get(META_KEY)
     if raw is None:
         raise ParameterError(f"{path}: not an fcomp result (no '{META_KEY.decode()}' metadata)")
-    return _plain(table.to_pandas()), json.loads(raw)
-
-
-@contextlib.contextmanager
-def locked(out: Path) -> Iterator[None]:
-    """An exclusive lock on a result directory while its merged tables are rewritten."""
-    out.mkdir(parents=True, exist_ok=True)
-    with open(out / ".lock", "w") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
-
-
-def check_writable(out: Path) -> None:
-    """Raise OSError early when ``out`` cannot hold results. Creates nothing: it probes the
-    deepest directory that exists, and the first file written makes the rest, so a sweep
-    that stops before its first run (no scheduler, say) leaves no directory behind."""
-    base = out
-    while not base.exists():
-        base = base.parent
-    probe = tempfile.NamedTemporaryFile(dir=base, prefix=".probe", delete=True)
-    probe.close()
+    try:
+        meta = json.loads(raw)
+    except ValueError:  # not JSON, or not UTF-8
+        meta = None
+    if not isinstance(meta, dict):
+        raise ParameterError(f"{path}: its '{META_KEY.decode()}' metadata is not what fcomp "
+                             "writes (not a JSON object)")
+    return _plain(table.to_pandas()), meta
