@@ -19,6 +19,7 @@ import errno
 import fcntl
 import os
 import tempfile
+import time
 from pathlib import Path
 from typing import Iterator
 
@@ -104,9 +105,11 @@ class Claims:
             return False
         return True
 
-    def wait(self, run_hash: str) -> None:
-        """Claim a run, waiting until the process that holds it lets it go."""
-        fcntl.lockf(self._fd, fcntl.LOCK_EX, 1, self._offset(run_hash))
+    def wait(self, run_hash: str, poll: float = 0.1) -> None:
+        """Claim a run, waiting until the process that holds it lets it go (polled, so that
+        Ctrl-C is seen at once whichever thread receives it)."""
+        while not self.take(run_hash):
+            time.sleep(poll)
 
     def release(self, run_hash: str) -> None:
         fcntl.lockf(self._fd, fcntl.LOCK_UN, 1, self._offset(run_hash))

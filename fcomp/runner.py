@@ -36,7 +36,7 @@ from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, response_metrics, res
 from fcomp.params import flatten, metrics_hash
 from fcomp.simulate import simulate
 from fcomp.table import CASE, paper_layout
-from fcomp.workers import WorkerDied, init_worker, run_alone
+from fcomp.workers import WorkerDied, children_ignore_ctrl_c, init_worker, run_alone
 
 BACKENDS = ("loky", "threading", "sequential", "dask")
 SCHEDULER_ENV = "FCOMP_SCHEDULER"
@@ -167,12 +167,11 @@ def _backend(jobs: int, backend: str, scheduler: str | None):
         if scheduler:
             client = Client(scheduler, timeout="20s")
         else:
-            # workers that leave Ctrl-C to this process (fcomp.workers.dask_setup), do not
-            # warn of each task it cancels, and the scheduler's HTTP server on a free port
-            # rather than a warning when 8787 is taken
+            # workers that leave Ctrl-C and logging to this process (fcomp.workers.
+            # dask_setup), the scheduler's HTTP server on a free port (no warning when 8787
+            # is taken)
             cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0", silence_logs=logging.ERROR,
-                                   preload=["fcomp.workers"])
+                                   dashboard_address=":0", preload=["fcomp.workers"])
             client = Client(cluster)
     except (OSError, ValueError, TimeoutError) as exc:
         raise ParameterError(
@@ -249,7 +248,9 @@ def sweep(
     work = _Work(target, schemas, force, timeseries, progress, len(todo))
     if todo:
         warm_up()
-        with outdir.Claims(target) as work.claims:
+        processes = backend in ("loky", "dask") and min(jobs, len(todo)) > 1
+        with outdir.Claims(target) as work.claims, \
+                children_ignore_ctrl_c() if processes else contextlib.nullcontext():
             _compute(todo, work, jobs, backend, scheduler)
     df = merge(exp, target)
     failed = [_failure_line(exp, row) for _, row in df.iterrows() if row["status"] != "ok"]

@@ -2,9 +2,10 @@
 can be run alone.
 
 A Ctrl-C in a terminal reaches every process of the foreground group; the driver stops its
-workers itself, so the workers ignore it (no traceback of theirs on the terminal): loky's
-through :func:`init_worker`, a local Dask cluster's through :func:`dask_setup` (a Dask
-preload). Loky workers would also outlive a driver killed by SIGKILL or a closed terminal
+workers itself, so the workers ignore it (no traceback of theirs on the terminal): they are
+started with SIGINT blocked (:func:`children_ignore_ctrl_c`: a signal mask is inherited
+through fork and exec, so this covers their start-up), then ignore it, loky's through
+:func:`init_worker`, a local Dask cluster's through :func:`dask_setup` (a Dask preload). Loky workers would also outlive a driver killed by SIGKILL or a closed terminal
 and keep computing the runs queued for them, for minutes, as orphans: :func:`init_worker`
 asks Linux to kill the worker when its parent dies (``prctl(PR_SET_PDEATHSIG)``, delivered
 even while the compiled kernel holds the interpreter; strictly, Linux sends it when the
@@ -19,14 +20,17 @@ process (as the system's out-of-memory killer would) takes no other run with it.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
+import logging
 import os
 import re
 import signal
 import sys
 import threading
 import time
-from typing import Any, Callable
+from concurrent.futures import TimeoutError
+from typing import Any, Callable, Iterator
 
 #: prctl option of <linux/prctl.h>: the signal a process gets when its parent dies.
 PR_SET_PDEATHSIG = 1
@@ -42,9 +46,12 @@ def init_worker(parent_pid: int) -> None:
 
 
 def dask_setup(worker: Any) -> None:
-    """Dask preload hook (``preload=["fcomp.workers"]``): a local cluster's worker process
-    ignores Ctrl-C; the driver closes the cluster."""
+    """Dask preload hook (``preload=["fcomp.workers"]``) of a local cluster's worker process:
+    it ignores Ctrl-C, the driver closes the cluster; and it logs only critical events (its
+    errors when the scheduler goes away at the end or on an interrupt would otherwise fill
+    the terminal; the driver's scheduler and nannies still report restarts and failures)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
 
 
 def _watch_parent(parent_pid: int) -> None:
@@ -63,6 +70,33 @@ def _watch_parent(parent_pid: int) -> None:
     threading.Thread(target=poll, name="fcomp-watch-parent", daemon=True).start()
 
 
+@contextlib.contextmanager
+def children_ignore_ctrl_c() -> Iterator[None]:
+    """Processes started inside start with SIGINT blocked, and so do the threads started
+    inside (the thread that starts a process may be one of joblib's or Dask's). This
+    process still gets Ctrl-C: a helper thread that does not block SIGINT receives it, and
+    Python runs the handler in the main thread, as always, at its next bytecode; so blocking
+    waits in the main thread must poll. No effect outside the main thread."""
+    if not hasattr(signal, "pthread_sigmask") or \
+            threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    # multiprocessing's resource tracker, started with the first worker, unblocks SIGINT
+    # in the thread that starts it (CPython up to 3.13): start it before blocking
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    done = threading.Event()
+    receiver = threading.Thread(target=done.wait, name="fcomp-signals", daemon=True)
+    receiver.start()
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        done.set()
+
+
 class WorkerDied(Exception):
     """The worker process running a call ended without returning (killed, crashed)."""
 
@@ -75,7 +109,12 @@ def run_alone(fn: Callable[..., Any], *args: Any) -> Any:
     executor = ProcessPoolExecutor(max_workers=1, initializer=init_worker,
                                    initargs=(os.getpid(),))
     try:
-        return executor.submit(fn, *args).result()
+        future = executor.submit(fn, *args)
+        while True:  # polled, so that Ctrl-C is seen (children_ignore_ctrl_c)
+            try:
+                return future.result(timeout=POLL_INTERVAL)
+            except TimeoutError:
+                continue
     except BrokenProcessPool as exc:
         raise WorkerDied(exit_codes(exc)) from None
     finally:
@@ -90,4 +129,5 @@ def exit_codes(exc: BaseException) -> str:
     return str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
 
 
-__all__ = ["init_worker", "dask_setup", "run_alone", "WorkerDied", "exit_codes"]
+__all__ = ["init_worker", "dask_setup", "children_ignore_ctrl_c", "run_alone", "WorkerDied",
+           "exit_codes"]

@@ -235,19 +235,21 @@ def test_runaway_step_counts_are_config_errors(tmp_path, sets, needle):
 # -- interrupts --------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("delay", [0.15, 0.3, 0.5, 0.8, 1.2])
+@pytest.mark.parametrize("delay", [0.15, 0.3, 0.5, 0.8, 1.2, 2.0, 3.0, 4.0])
 def test_sigint_during_start_up_is_one_line_and_exit_130(tmp_path, delay):
     """Ctrl-C (SIGINT to the process group, as a terminal sends it) while the console
-    script imports its modules (about a second)."""
-    cfg = _write(tmp_path, SHORT)
-    proc = popen("sweep", cfg, "--out", tmp_path / "out", "--quiet", start_new_session=True)
+    script imports its modules (about a second), then while its two workers start (each
+    imports fcomp before it runs anything)."""
+    cfg = _write(tmp_path, LONG)
+    proc = popen("sweep", cfg, "--out", tmp_path / "out", "--jobs", "2", "--quiet",
+                 start_new_session=True)
     time.sleep(delay)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     if proc.returncode == 0:  # finished before the signal: nothing to check
         pytest.skip("the sweep ended before the signal")
-    if "init_import_site" in err:  # the interpreter's own first tens of ms, before any
-        pytest.skip("the signal came before the interpreter ran any fcomp code")
+    if delay < 0.5 and "init_import_site" in err:  # the interpreter's own first tens of
+        pytest.skip("the signal came before the interpreter ran any fcomp code")  # ms
     assert proc.returncode == 130, err
     assert "interrupted" in one_line(err)
 

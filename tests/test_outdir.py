@@ -6,6 +6,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import shutil
+import signal
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -14,7 +15,7 @@ import pytest
 from fcomp import config, outdir, store
 from fcomp.errors import OutputError, RunFileWarning
 from fcomp.runner import run_schema, sweep
-from fcomp.workers import WorkerDied, run_alone
+from fcomp.workers import WorkerDied, children_ignore_ctrl_c, run_alone
 
 
 def _hold_claim(out, run_hash, held, release):
@@ -147,3 +148,13 @@ def test_run_alone_returns_or_reports_the_death_of_its_worker():
     assert run_alone(os.getpid) != os.getpid()  # in a process of its own
     with pytest.raises(WorkerDied, match="exit code"):
         run_alone(os._exit, 3)
+
+
+def test_workers_start_with_ctrl_c_blocked_and_the_driver_keeps_it():
+    """A Ctrl-C at the terminal reaches every process of the group: the workers started
+    inside children_ignore_ctrl_c block it from their first instruction and ignore it once
+    initialized; the driver's own mask is back afterwards."""
+    with children_ignore_ctrl_c():
+        assert signal.SIGINT in run_alone(signal.pthread_sigmask, signal.SIG_BLOCK, set())
+        assert run_alone(signal.getsignal, signal.SIGINT) == signal.SIG_IGN
+    assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, set())
