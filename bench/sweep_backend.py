@@ -8,7 +8,7 @@ steps each): with ``sequential`` (in the driver), ``loky`` on 2 workers, and ``a
 The sweep's wall time is timed inside the child, from the call of fcomp.runner.sweep to
 its return (interpreter start and imports are the same for all three). The repetitions
 of all sizes and backends are interleaved, medians quoted. It also prints the loky
-start-up that fcomp.runner.WORKER_START_S stands for: loky's wall time less the
+start-up that fcomp.backends.WORKER_START_S stands for: loky's wall time less the
 sequential time over 2, at the smallest size. Writes bench/results/sweep_backend.json.
 """
 

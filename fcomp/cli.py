@@ -1,8 +1,10 @@
 """The ``fcomp`` command line: a thin typer layer over fcomp's library API.
 
 Exit codes: 0 success, 1 some runs failed (or the reproduction check regressed), 2 a usage
-or config error (one line on stderr naming the file and key, never a traceback), 130 when
-interrupted (finished runs are kept; rerun the command to resume).
+or config error, or a results directory that cannot be used (one line on stderr naming the
+file and key or the path, never a traceback), 130 when interrupted (finished runs are kept;
+rerun the command to resume). The console script (fcomp_entry) handles an interrupt while
+the modules load; each command that writes handles it while it works (:func:`_interrupts`).
 
 Only typer and the name registries are imported here: every command imports what it needs
 (numba, pandas, pyarrow, matplotlib) inside itself, so that ``--help`` is instant
@@ -60,18 +62,48 @@ def main(
     """fcomp: the paper's Figure 1 closed loop, its sweeps and its tables."""
 
 
+#: Signals that end a command like Ctrl-C: a kill, a closed terminal.
+_STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+
+
 @contextlib.contextmanager
-def _terminate_as_interrupt():
-    """While a sweep runs, SIGTERM ends it like Ctrl-C (finished runs are kept); after it,
-    the previous handling is back, so a late SIGTERM during shutdown is no traceback."""
+def _interrupts(message: str = "interrupted"):
+    """While a command works, Ctrl-C, SIGTERM and SIGHUP raise KeyboardInterrupt (so that
+    files being written are removed and workers stopped), which ends the command with one
+    line and exit 130. A signal ignored on entry (nohup) stays ignored; afterwards the
+    previous handling is back, so a late signal during shutdown is no traceback."""
     def handler(signum, frame):
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, handler)
+    previous = {signal.SIGINT: signal.signal(signal.SIGINT, signal.default_int_handler)}
+    for sig in _STOP_SIGNALS:
+        if signal.getsignal(sig) is not signal.SIG_IGN:
+            previous[sig] = signal.signal(sig, handler)
     try:
         yield
+    except KeyboardInterrupt:
+        _fail(message, 130)
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, h in previous.items():
+            signal.signal(sig, h)
+
+
+@contextlib.contextmanager
+def _one_line_warnings():
+    """Warnings about stored files (fcomp.errors.RunFileWarning) as one line each on stderr;
+    joblib's warning that the runs in flight were cancelled left out (the interrupt's own
+    line says what happened to them)."""
+    from fcomp.errors import RunFileWarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        typer.echo(f"fcomp: warning: {message}", err=True)
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=r".*tasks .*(cancelled|not used)",
+                                category=UserWarning)
+        warnings.simplefilter("always", RunFileWarning)
+        warnings.showwarning = show
+        yield
 
 
 @app.command()
@@ -110,6 +142,16 @@ def sweep(
 
     Example: fcomp sweep table3 --out results --only case=pade1 --dry-run
     """
+    if quiet and verbose:
+        _fail("--quiet and --verbose: choose one")
+    with _interrupts("interrupted; finished runs are kept, rerun the same command to resume"):
+        _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, only, set_,
+                       dry_run, quiet, verbose, responses)
+
+
+def _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, only, set_,
+                   dry_run, quiet, verbose, responses) -> None:
+    """The work of ``fcomp sweep`` (its options as they came in)."""
     from fcomp import config as cfg
     from fcomp.console import SweepProgress, dry_run as listing
     from fcomp.errors import ParameterError
@@ -117,8 +159,6 @@ def sweep(
     from fcomp.runner import plan, sweep as run_sweep
     from fcomp.selection import select
 
-    if quiet and verbose:
-        _fail("--quiet and --verbose: choose one")
     try:
         whole = cfg.load(config, base=parse_sets(set_) or None)
         selection = parse_only(only)
@@ -128,20 +168,13 @@ def sweep(
             typer.echo(listing(exp, states, str(out / exp.name), len(whole.runs)))
             return
         mode = "off" if quiet else "bar" if sys.stderr.isatty() else "plain"
-        with _terminate_as_interrupt(), warnings.catch_warnings(), \
-                SweepProgress(exp, mode, verbose) as shown:
-            # on an interrupt joblib warns that the runs in flight were cancelled; the
-            # one-line message below says what happened to them
-            warnings.filterwarnings("ignore", message=r".*tasks .*(cancelled|not used)",
-                                    category=UserWarning)
+        with _one_line_warnings(), SweepProgress(exp, mode, verbose) as shown:
             summary = run_sweep(whole, out, jobs=jobs, backend=backend, force=force,
                                 timeseries=timeseries, scheduler=scheduler,
                                 progress=shown.update, notify=shown.notify, only=selection,
                                 responses=responses)
     except ParameterError as exc:
         _fail(str(exc))
-    except KeyboardInterrupt:
-        _fail("interrupted; finished runs are kept, rerun the same command to resume", 130)
     typer.echo(_summary_line(summary, len(whole.runs)), err=True)
     for line in summary.failed:
         typer.echo(f"  failed {line}", err=True)
@@ -152,6 +185,7 @@ def sweep(
 def _summary_line(s, of: int) -> str:
     """'10 runs: 10 ran, 0 already done, 0 failed; 2.1 s on 2 loky workers -> results/x'."""
     measured = f"{s.remeasured} re-measured (not run), " if s.remeasured else ""
+    measured += f"{s.others} done by another sweep, " if s.others else ""
     chosen = f" (selected from {of})" if of != s.total else ""
     how = ("" if not s.backend else " in this process" if s.backend == "sequential"
            else " on dask" if s.backend == "dask" else f" on {s.workers} {s.backend} workers")
@@ -214,16 +248,12 @@ def tune(
             if not quiet and sys.stderr.isatty():
                 typer.echo(f"\rround {round_}: {done}/{total} evaluations", err=True, nl=False)
 
-        with _terminate_as_interrupt(), warnings.catch_warnings():
-            warnings.filterwarnings("ignore", message=r".*tasks .*(cancelled|not used)",
-                                    category=UserWarning)
+        with _interrupts("interrupted; finished evaluations are kept, rerun the same command "
+                         "to resume"), _one_line_warnings():
             summary = run_tune(exp, spec, out, jobs=jobs, backend=backend,
                                scheduler=scheduler, force=force, progress=progress)
     except ParameterError as exc:
         _fail(str(exc))
-    except KeyboardInterrupt:
-        _fail("interrupted; finished evaluations are kept, rerun the same command to resume",
-              130)
     if not quiet and sys.stderr.isatty():
         typer.echo("", err=True)
     typer.echo(render_tuned(summary.table, summary.meta, format))
@@ -332,7 +362,20 @@ def run(
         if path is not None and not os.access(path.resolve().parent, os.W_OK):
             _fail(f"{option} {path}: directory {path.resolve().parent} is not writable "
                   "or does not exist")  # before the run, not after it
-    result = simulate(params)
+    title = ", ".join([config or "defaults", *([f"case {case}"] if case else []),
+                       *(f"{k} = {v}" for k, v in sets.items())])
+    with _interrupts():
+        result = simulate(params)
+        try:  # each file whole or not at all (fcomp.store.atomic_file)
+            if timeseries is not None:
+                write_series(timeseries, result.data, {"run": title, "provenance": provenance(),
+                                                       "params": params.model_dump(mode="json")})
+            if plot is not None:
+                run_figure(result, plot, title)
+        except ParameterError as exc:  # OutputError: the file and the OS's reason
+            _fail(str(exc))
+        except (OSError, ValueError) as exc:
+            _fail(f"cannot write output: {exc}")
     metrics = result_metrics(result, conventions)
     out = {"status": result.status, **metrics, "wall_time": result.wall_time}
     if json_out:
@@ -341,16 +384,6 @@ def run(
     else:
         for k, v in out.items():
             typer.echo(f"{k:>14}: {v:.6g}" if isinstance(v, float) else f"{k:>14}: {v}")
-    title = ", ".join([config or "defaults", *([f"case {case}"] if case else []),
-                       *(f"{k} = {v}" for k, v in sets.items())])
-    try:
-        if timeseries is not None:
-            write_series(timeseries, result.data, {"run": title, "provenance": provenance(),
-                                                   "params": params.model_dump(mode="json")})
-        if plot is not None:
-            run_figure(result, plot, title)
-    except (OSError, ValueError) as exc:
-        _fail(f"cannot write output: {exc}")
     if result.status != "ok":
         raise typer.Exit(1)
 
@@ -444,7 +477,7 @@ def clean_cmd(
     Example: fcomp clean results --delete
     """
     from fcomp import config as cfg
-    from fcomp import store
+    from fcomp import outdir, store
     from fcomp.errors import ParameterError
     from fcomp.report import find_results
 
@@ -456,7 +489,7 @@ def clean_cmd(
         total_files = total_bytes = 0
         for table in found:
             out = table.parent
-            with store.locked(out):
+            with outdir.locked(out):
                 old = store.unreferenced(out, store.referenced(out) | kept)
                 size = sum(p.stat().st_size for p in old)
                 if delete:

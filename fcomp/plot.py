@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from fcomp import store
 from fcomp.config import Experiment
 from fcomp.errors import ParameterError
 from fcomp.paper import CASE_LABELS, PREDICTOR_LABELS
@@ -206,8 +207,9 @@ def _mark(ax, result, mark, color: str) -> None:
 
 def _save(fig, out: str | Path) -> Path:
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110, metadata=_metadata(out))
+    with store.atomic_file(out) as fh:  # whole or not at all, even on Ctrl-C
+        fig.savefig(fh, format=out.suffix.lstrip(".").lower() or "png", dpi=110,
+                    metadata=_metadata(out))
     return out
 
 

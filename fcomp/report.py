@@ -20,14 +20,16 @@ from __future__ import annotations
 import math
 import textwrap
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import pandas as pd
+from pydantic import BaseModel, ConfigDict, ValidationError
 
 from fcomp import robust, store
+from fcomp.errors import ParameterError, lower_first
 from fcomp.paper import TOLERANCE, published
 from fcomp.registry import REPORT_FORMATS as FORMATS
-from fcomp.table import TableLayout, axis_label, cells
+from fcomp.table import CASE, TableLayout, axis_label, cells
 from fcomp.tune_report import find_tuned, tuned_report
 
 METRIC_LABELS = {"rise_time": "Rise time (s)", "settling_time": "Settling time (s)",
@@ -46,6 +48,46 @@ MIN_ROW_WIDTH = 24
 def result_cells(df: pd.DataFrame, layout: TableLayout, paper_table: int | None) -> pd.DataFrame:
     """The long-form cells of a result, beside the published Table ``paper_table`` if any."""
     return cells(df, layout, published(paper_table) if paper_table else None)
+
+
+class ResultMeta(BaseModel):
+    """The metadata fcomp writes with a merged table (fcomp.runner.merge); keys added by
+    other versions are ignored."""
+
+    model_config = ConfigDict(extra="ignore", frozen=True)
+    name: str
+    config: str = ""
+    paper_table: Literal[2, 3] | None = None
+    layout: TableLayout = TableLayout()
+    complete: bool = True
+
+
+def read_result(path: Path) -> tuple[pd.DataFrame, ResultMeta]:
+    """A metrics.parquet and its metadata, checked: a ParameterError naming the file when the
+    metadata is not what fcomp writes or a column the report needs (status, the layout's
+    rows, columns and metrics) is missing or not numeric where numbers are needed."""
+    df, raw = store.read_table(path)
+    try:
+        meta = ResultMeta.model_validate(raw)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        where = ".".join(str(p) for p in err["loc"])
+        raise ParameterError(f"{path}: its metadata is not what fcomp writes ({where}: "
+                             f"{lower_first(err['msg'])})") from None
+    layout = meta.layout
+    needed = ["status", *layout.rows, layout.columns, *layout.metrics]
+    missing = [c for c in dict.fromkeys(needed) if c not in df.columns]
+    if missing:
+        raise ParameterError(f"{path}: lacks the column{'s' if len(missing) > 1 else ''} "
+                             f"{', '.join(missing)} that its table layout needs")
+    for c in [layout.columns, *layout.metrics]:
+        if not pd.api.types.is_numeric_dtype(df[c]):
+            raise ParameterError(f"{path}: column {c} holds {df[c].dtype}, not numbers")
+    if CASE in layout.rows and not df[CASE].map(lambda v: isinstance(v, str) or pd.isna(v)).all():
+        raise ParameterError(f"{path}: column {CASE} holds values that are not names")
+    return df, meta
+
+
 
 
 def find_results(root: Path) -> list[Path]:
@@ -267,10 +309,10 @@ def _tex_escape(text: str) -> str:
     return text
 
 
-def _title(meta: dict[str, Any], path: Path, long: pd.DataFrame) -> str:
-    title = meta.get("name", path.parent.name)
-    if meta.get("paper_table"):
-        title += (f" vs paper Table {meta['paper_table']}: {int(long['within'].sum())} of "
+def _title(meta: "ResultMeta", long: pd.DataFrame) -> str:
+    title = meta.name
+    if meta.paper_table:
+        title += (f" vs paper Table {meta.paper_table}: {int(long['within'].sum())} of "
                   f"{len(long)} cells within tolerance")
     return title
 
@@ -281,24 +323,21 @@ def report(root: Path, fmt: str = "text", width: int | None = None) -> str:
     parts = []
     frames = []
     for path in find_results(root):
-        df, meta = store.read_table(path)
-        layout = TableLayout(**meta.get("layout", {}))
+        df, meta = read_result(path)
+        layout = meta.layout
         if robust.is_sampled(df):  # sampled axes: quantiles over the draws (fcomp.robust)
-            name = meta.get("name", path.parent.name)
             table = robust.summary(df, layout)
             if fmt == "csv":
-                frames.append(table.assign(result=name))
+                frames.append(table.assign(result=meta.name))
             else:
-                title = f"{name}: median [5 %, 95 %] over the samples"
+                title = f"{meta.name}: median [5 %, 95 %] over the samples"
                 parts.append(robust.render(table, layout, fmt, title))
             continue
-        long = result_cells(df, layout, meta.get("paper_table"))
+        long = result_cells(df, layout, meta.paper_table)
         if fmt == "csv":
-            frames.append(long.assign(result=meta.get("name", path.parent.name),
-                                      axis=layout.columns))
+            frames.append(long.assign(result=meta.name, axis=layout.columns))
             continue
-        parts.append(render(long, layout, fmt, _title(meta, path, long), width,
-                            meta.get("paper_table")))
+        parts.append(render(long, layout, fmt, _title(meta, long), width, meta.paper_table))
     tuned = [tuned_report(path, fmt) for path in find_tuned(root)]  # fcomp.tune results
     if fmt == "csv":
         if not frames:

@@ -7,29 +7,32 @@ tables at the end. A diverged or failing run is a row with its status, not a los
 A run on disk whose metric conventions differ from the config's is measured again from its
 stored response, without simulating it again.
 
-The default backend, ``auto``, runs a small sweep in this process: starting loky workers
-(a fresh interpreter each, importing numba and loading the compiled kernel) costs seconds,
-more than a few short runs take (:func:`choose_backend`; bench/sweep_backend.py).
+Where the runs are computed is fcomp.backends' choice (by default: in this process for a
+small sweep, on loky workers otherwise).
+
+A run is computed once even when two sweeps share a directory: the driver claims each run
+before handing it to a worker (fcomp.outdir.Claims) and skips, then waits for, runs that
+another process has claimed. Workers end with their driver (fcomp.workers), no more are
+started than there are runs, and the runs in flight when a worker process dies (killed by
+the system) are each run once more, alone in a fresh worker; one that kills that worker too
+is recorded as an error.
 """
 
 from __future__ import annotations
 
 import contextlib
-import logging
 import math
-import os
 import time
 import traceback
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import pandas as pd
 
-from fcomp import __version__, robust, store
+from fcomp import __version__, outdir, robust, store
+from fcomp.backends import _backend, check_backend, choose_backend, effective_jobs
 from fcomp.config import Experiment, Run
-from fcomp.errors import ParameterError
 from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, response_metrics, result_metrics
 from fcomp.params import flatten, metrics_hash
 from fcomp.provenance import provenance
@@ -37,8 +40,7 @@ from fcomp.registry import BACKENDS
 from fcomp.relevance import acting
 from fcomp.simulate import simulate
 from fcomp.table import CASE, SAMPLE, paper_layout
-
-SCHEDULER_ENV = "FCOMP_SCHEDULER"
+from fcomp.workers import WorkerDied, children_ignore_ctrl_c, run_alone
 
 
 @dataclass(frozen=True)
@@ -54,6 +56,7 @@ class SweepSummary:
     remeasured: int = 0  # runs measured again from their stored response, not simulated
     backend: str = ""  # how the runs ran ("sequential", "loky", ...), "" when none ran
     workers: int = 0
+    others: int = 0  # runs another process computed while this sweep waited for them
 
 
 @dataclass(frozen=True)
@@ -72,11 +75,15 @@ class Plan:
 
 
 def plan(runs: Sequence[Run], target: Path, force: bool = False,
-         timeseries: bool = False) -> Plan:
+         timeseries: bool = False, schemas: dict[str, Any] | None = None) -> Plan:
     """Which of ``runs`` are to simulate, to measure again or done in ``target``
     (OUT/<name>): a run is redone when it is not on disk (or ``force``), or when
-    ``timeseries`` wants its missing series (not for runs that ended in an error)."""
-    states = {} if force else store.run_states(target)
+    ``timeseries`` wants its missing series (not for runs that ended in an error). A run
+    file that is not what fcomp writes for its run (``schemas``, :func:`run_schema`) does not
+    count as done (a RunFileWarning names it)."""
+    if schemas is None:
+        schemas = {r.run_hash: run_schema(r) for r in runs}
+    states = {} if force else store.run_states(target, schemas)
     todo, stale, done = [], [], []
     for r in runs:
         state = states.get(r.run_hash)
@@ -107,10 +114,11 @@ def run_one(run: Run, timeseries: bool = False):
     metrics need or None, its whole time series when ``timeseries``, else None)."""
     start = time.perf_counter()
     series = response = None
-    n_events = None
+    n_events = math.nan
     try:
         result = simulate(run.params)
-        n_events = result.n_events
+        if result.n_events is not None:
+            n_events = float(result.n_events)
         metrics = result_metrics(result, run.metrics)
         status, message, t_fail = result.status, "", result.t_fail
         if status == "diverged":
@@ -127,28 +135,39 @@ def run_one(run: Run, timeseries: bool = False):
     except Exception as exc:  # a bug in one run must not kill the sweep
         metrics, status, t_fail = empty_metrics(), "error", math.nan
         message = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+    row = _row(run, metrics, status, message, t_fail, time.perf_counter() - start, n_events)
+    return row, response, series
+
+
+def _row(run: Run, metrics: dict[str, float], status: str, message: str, t_fail: float,
+         wall_time: float, n_events: float = math.nan) -> dict[str, Any]:
     row = measured_row(run, metrics)
     row.update(
         status=status,
         message=message,
         t_fail=t_fail,
-        n_events=n_events,  # switching instants located (rk4_events only)
-        wall_time=time.perf_counter() - start,
+        n_events=n_events,  # switching instants located (rk4_events only), a float
+        wall_time=wall_time,
         run_hash=run.run_hash,
         fcomp_version=__version__,
     )
-    return row, response, series
+    return row
+
+
+def run_schema(run: Run):
+    """The schema of ``run``'s file in runs/ (fcomp.store.run_schema of its row)."""
+    return store.run_schema(_row(run, empty_metrics(), "ok", "", math.nan, math.nan))
 
 
 def remeasure(run: Run, target: Path) -> bool:
     """Measure a persisted run again under the run's metric conventions, from its stored
     response; False when the row or the response is not on disk (the run must be redone)."""
-    old = store.read_run(target, run.run_hash)
+    old = store.read_run(target, run.run_hash, run_schema(run))
     if old is None:
         return False
     if old["status"] == "ok":
         response = store.read_response(target, run.run_hash)
-        if response is None:
+        if response is None or not set(RESPONSE_COLUMNS) <= set(response):
             return False
         metrics = response_metrics(run.params, response, run.metrics)
     else:
@@ -189,124 +208,16 @@ def warm_up(notify: Callable[[str], None] | None = None,
                       "measurement.delay": 0.0, "solver.method": method})
 
 
-#: Wall seconds before a pool of loky workers runs its first simulation: each worker is a
-#: fresh interpreter that imports fcomp (numba, pandas, pyarrow) and loads the compiled
-#: kernel from numba's cache, about 1.7 s of CPU each (bench/sweep_backend.py measured
-#: 9 s of wall time on 2 cores that other jobs kept busy). Set high: a sweep that could
-#: have gained a little runs in one process rather than one that loses seconds on workers.
-WORKER_START_S = 5.0
-
-#: Kernel seconds per RK4 step on an idle core (docs/performance.md, section 1: 205 ns
-#: Coulomb, 230 ns LuGre, 270 ns with the exponential bristle step), and the cost of a run
-#: besides its steps: its metrics and its two Parquet files, the zstd-compressed response
-#: the larger part (about 30 ms idle).
-STEP_S = {"lugre": 2.3e-7, "lugre_exp": 2.7e-7, "other": 2.1e-7}
-RUN_OVERHEAD_S = 0.03
-
-
-def expected_cost(run: Run) -> float:
-    """Seconds one run is expected to take in one process (the kernel's steps and the
-    per-run overhead); used to choose the backend, never to stop a run."""
-    s = run.params.solver
-    if run.params.friction.model == "lugre":
-        per_step = STEP_S["lugre_exp" if s.method == "rk4_lugre_exp" else "lugre"]
-    else:
-        per_step = STEP_S["other"]
-    return s.horizon / s.step * per_step + RUN_OVERHEAD_S
-
-
-def choose_backend(backend: str, jobs: int, runs: list[Run] | tuple[Run, ...]) -> tuple[str, int]:
-    """(backend, workers) for ``runs``. ``auto`` takes ``loky`` on up to ``jobs`` workers
-    (never more than there are runs) only when the time it saves, C (1 - 1/n) for C
-    seconds of runs on n workers, exceeds the workers' start-up (WORKER_START_S), and
-    ``sequential`` (in this process, no start-up) otherwise; any other backend is kept."""
-    if backend != "auto":
-        return backend, jobs
-    n = min(jobs, len(runs))
-    total = sum(expected_cost(r) for r in runs)
-    if n <= 1 or total * (1 - 1 / n) <= WORKER_START_S:
-        return "sequential", 1
-    return "loky", n
-
-
-def effective_jobs(jobs: int) -> int:
-    """Workers for ``--jobs`` as joblib reads n_jobs: n > 0 is n, -1 all cores, -2 all but
-    one, ...; 0 is refused."""
-    if jobs == 0:
-        raise ParameterError("--jobs: 0 is not a number of workers; allowed: n >= 1, or -1 "
-                             "for all cores (-2 all but one, ...)")
-    if jobs > 0:
-        return jobs
-    import joblib
-
-    return max(1, joblib.cpu_count() + 1 + jobs)
-
-
-def check_backend(backend: str) -> None:
-    """Refuse an unknown backend, or dask without dask.distributed, before anything runs."""
-    if backend not in BACKENDS:
-        raise ParameterError(
-            f"--backend: unknown backend {backend!r}; allowed: {', '.join(BACKENDS)}"
-        )
-    if backend == "dask":
-        try:
-            import dask.distributed  # noqa: F401
-        except ImportError:
-            raise ParameterError(
-                "--backend dask: dask.distributed is not installed; "
-                "install it with: pip install 'fcomp[dask]'"
-            ) from None
-
-
-def _backend(jobs: int, backend: str, scheduler: str | None):
-    """(joblib config context, n_jobs, cleanup) for a backend name."""
-    import joblib
-
-    if backend != "dask":
-        name, n = ("threading", 1) if backend == "sequential" else (backend, jobs)
-        return joblib.parallel_config(backend=name), n, lambda: None
-    from dask.distributed import Client, LocalCluster
-
-    scheduler = scheduler or os.environ.get(SCHEDULER_ENV)
-    cluster = None
-    try:
-        if scheduler:
-            client = Client(scheduler, timeout="20s")
-        else:
-            # silence_logs: the nanny's warnings while it stops its workers are no news;
-            # nor is the scheduler's HTTP port moving because another cluster holds 8787
-            with warnings.catch_warnings():
-                warnings.filterwarnings("ignore", message=r"Port \d+ is already in use")
-                cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=logging.ERROR)
-            client = Client(cluster)
-    except (OSError, ValueError, TimeoutError) as exc:
-        raise ParameterError(
-            f"--scheduler {scheduler}: cannot connect to the Dask scheduler ({exc})"
-        ) from None
-
-    def close() -> None:  # a second Ctrl-C or SIGTERM here must not leave the cluster up
-        with contextlib.suppress(Exception, KeyboardInterrupt):
-            client.close()
-        if cluster is not None:
-            with contextlib.suppress(Exception, KeyboardInterrupt):
-                cluster.close()
-
-    return joblib.parallel_config(backend="dask"), -1, close
-
-
-def checked_target(out: str | Path, name: str, jobs: int, backend: str) -> Path:
-    """``out/<name>``, after refusing a bad worker count, an unknown backend or an output
-    directory that cannot be written (nothing is created)."""
+def checked_target(out: str | Path, name: str, jobs: int, backend: str,
+                   timeseries: bool = False) -> Path:
+    """``out/<name>``, after refusing a bad worker count, an unknown backend, or a results
+    directory that cannot hold the files (not writable, a name too long, links out of it:
+    fcomp.errors.OutputError naming the path); nothing is created."""
     effective_jobs(jobs)
     check_backend(backend)
     target = Path(out) / name
-    try:
-        store.check_writable(target)
-    except OSError as exc:
-        raise ParameterError(
-            f"--out {out}: results directory is not writable ({exc.strerror})"
-        ) from None
+    outdir.check_writable(target, outdir.RUN_FOLDERS if timeseries else outdir.RUN_FOLDERS[:2])
+    outdir.check_links(target)
     return target
 
 
@@ -318,6 +229,7 @@ class Execution:
     remeasured: int
     backend: str = ""  # "" when nothing was simulated
     workers: int = 0
+    others: int = 0  # runs another process computed meanwhile
 
 
 def execute(
@@ -339,10 +251,9 @@ def execute(
     run; ``notify`` receives messages such as :data:`COMPILING`; ``jobs`` reads as joblib's
     n_jobs (-1: all cores). ``responses=False`` keeps no response files (a later change of
     conventions then simulates those runs again instead of re-measuring them)."""
-    import joblib
-
     jobs = effective_jobs(jobs)
-    todo_plan = plan(runs, target, force, timeseries)
+    schemas = {r.run_hash: run_schema(r) for r in runs}
+    todo_plan = plan(runs, target, force, timeseries, schemas)
     todo = list(todo_plan.todo)
     remeasured = 0
     for r in todo_plan.stale:  # in the driver: reading a response and measuring it takes ms
@@ -356,24 +267,118 @@ def execute(
         progress(0, len(todo), None)
     warm_up(notify, {r.params.solver.method for r in todo})
     used, workers = choose_backend(backend, jobs, todo)
-    ctx, n_jobs, close = _backend(workers, used, scheduler)
+    work = _Work(target, schemas, force, timeseries, progress, len(todo), responses)
+    processes = used in ("loky", "dask") and workers > 1
+    with outdir.Claims(target) as work.claims, \
+            children_ignore_ctrl_c() if processes else contextlib.nullcontext():
+        _compute(todo, work, workers, used, scheduler)
+    return Execution(work.ran, remeasured, used, workers, work.others)
+
+
+@dataclass
+class _Work:
+    """The driver's bookkeeping of the runs it computes."""
+
+    target: Path
+    schemas: dict[str, Any]
+    force: bool
+    timeseries: bool
+    progress: Callable[[int, int, dict[str, Any] | None], None] | None
+    total: int
+    responses: bool = True
+    claims: Any = None  # fcomp.outdir.Claims while computing
+    ran: int = 0
+    others: int = 0
+
+    def persist(self, row: dict[str, Any], response, series) -> None:
+        """Write a finished run (its response and series before its row: a run on disk has
+        them) and let its claim go."""
+        h = row["run_hash"]
+        if response is not None and self.responses:
+            store.write_response(self.target, h, response)
+        if series is not None:
+            store.write_timeseries(self.target, h, series, {"provenance": provenance()})
+        store.write_run(self.target, row)
+        self.claims.release(h)
+        self.ran += 1
+        if self.progress is not None:
+            self.progress(self.ran + self.others, self.total, row)
+
+    def done_elsewhere(self, run: Run) -> bool:
+        """Whether another process has stored ``run`` as this sweep would have (same
+        conventions; with its time series when they are asked for)."""
+        state = store.run_state(self.target, run.run_hash, self.schemas[run.run_hash])
+        return state is not None and state["metrics_hash"] == metrics_hash(run.metrics) and (
+            not self.timeseries or state["timeseries"] or state["status"] == "error")
+
+
+def _compute(todo: list[Run], work: _Work, jobs: int, backend: str,
+             scheduler: str | None) -> None:
+    """Compute ``todo``: rounds over the runs not yet handed out; the runs in flight when a
+    worker died, once more each, alone; then the runs other processes had claimed, once
+    they let them go (done there: counted, not computed; else computed here)."""
+    pending, deferred = list(todo), []
+    while pending:
+        skipped, lost, pending = _round(pending, work, jobs, backend, scheduler)
+        deferred += skipped
+        for r in lost:
+            try:
+                row, response, series = run_alone(run_one, r, work.timeseries)
+            except WorkerDied as exc:
+                row, response, series = _row(
+                    r, empty_metrics(), "error",
+                    f"its worker process died twice ({exc}), as when the system kills a "
+                    "process that uses too much memory; not retried again",
+                    math.nan, math.nan), None, None
+            work.persist(row, response, series)
+        if not pending:
+            for r in deferred:
+                work.claims.wait(r.run_hash)  # until the other process has stored it, or ended
+                if work.done_elsewhere(r):
+                    work.claims.release(r.run_hash)
+                    work.others += 1
+                else:
+                    pending.append(r)
+            deferred = []
+
+
+def _round(runs: list[Run], work: _Work, jobs: int, backend: str, scheduler: str | None):
+    """One joblib pass over ``runs``; returns (runs another process holds, runs in flight
+    when a worker process died, runs not reached because of it)."""
+    import joblib
+    from joblib.externals.loky import BrokenProcessPool
+
+    held_elsewhere: list[Run] = []
+    in_flight: dict[str, Run] = {}
+    reached = 0
+
+    def tasks():  # consumed lazily by joblib: each run is claimed just before it is handed out
+        nonlocal reached
+        for r in runs:
+            reached += 1
+            if not work.claims.take(r.run_hash):
+                held_elsewhere.append(r)
+            elif not work.force and work.done_elsewhere(r):
+                work.claims.release(r.run_hash)
+                work.others += 1
+            else:
+                in_flight[r.run_hash] = r
+                yield joblib.delayed(run_one)(r, work.timeseries)
+
+    ctx, n_jobs, close = _backend(min(jobs, len(runs)), backend, scheduler)
     try:
         with ctx:
-            par = joblib.Parallel(n_jobs=n_jobs, return_as="generator_unordered")
-            results = par(joblib.delayed(run_one)(r, timeseries) for r in todo)
-            for i, (row, response, series) in enumerate(results, 1):
-                # before the row: a run on disk has its response and series
-                if response is not None and responses:
-                    store.write_response(target, row["run_hash"], response)
-                if series is not None:
-                    store.write_timeseries(target, row["run_hash"], series,
-                                           {"provenance": provenance()})
-                store.write_run(target, row)
-                if progress is not None:
-                    progress(i, len(todo), row)
+            # batch_size=1: a worker that dies takes only the runs handed to it with it
+            par = joblib.Parallel(n_jobs=n_jobs, return_as="generator_unordered", batch_size=1)
+            with contextlib.closing(par(tasks())) as results:
+                for row, response, series in results:
+                    in_flight.pop(row["run_hash"])
+                    work.persist(row, response, series)
+    except BrokenProcessPool:  # a loky worker died (Dask reruns a lost task itself)
+        return held_elsewhere, list(in_flight.values()), runs[reached:]
     finally:
         close()
-    return Execution(len(todo), remeasured, used, workers)
+    return held_elsewhere, [], []
 
 
 def sweep(
@@ -401,7 +406,7 @@ def sweep(
 
     start = time.perf_counter()
     whole, exp = exp, select(exp, only or {})
-    target = checked_target(out, exp.name, jobs, backend)
+    target = checked_target(out, exp.name, jobs, backend, timeseries)
     done = execute(exp.runs, target, jobs=jobs, backend=backend, force=force,
                    timeseries=timeseries, scheduler=scheduler, progress=progress,
                    notify=notify, responses=responses)
@@ -410,9 +415,9 @@ def sweep(
     failed = [_failure_line(exp, row) for _, row in df.iterrows()
               if row["status"] != "ok" and row["run_hash"] in chosen]
     return SweepSummary(target, len(exp.runs), done.ran,
-                        len(exp.runs) - done.ran - done.remeasured, tuple(failed),
-                        time.perf_counter() - start, done.remeasured, done.backend,
-                        done.workers)
+                        len(exp.runs) - done.ran - done.others - done.remeasured,
+                        tuple(failed), time.perf_counter() - start, done.remeasured,
+                        done.backend, done.workers, done.others)
 
 
 def _failure_line(exp: Experiment, row) -> str:
@@ -428,8 +433,9 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
     order = {r.run_hash: i for i, r in enumerate(exp.runs)}
     cases = {r.run_hash: r.labels.get(CASE) for r in exp.runs}
     samples = {r.run_hash: r.labels[SAMPLE] for r in exp.runs if SAMPLE in r.labels}
-    with store.locked(target):
-        df = store.read_runs(target, set(order))
+    schemas = {r.run_hash: run_schema(r) for r in exp.runs}
+    with outdir.locked(target):
+        df = store.read_runs(target, set(order), schemas)
         if df.empty:
             return df
         df = df.assign(_order=df["run_hash"].map(order)).sort_values("_order")
@@ -446,5 +452,5 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
     return df
 
 
-__all__ = ["sweep", "execute", "checked_target", "plan", "run_one", "remeasure", "merge",
-           "choose_backend", "SweepSummary", "Execution", "Plan", "BACKENDS"]
+__all__ = ["sweep", "execute", "checked_target", "plan", "run_one", "run_schema", "remeasure",
+           "merge", "choose_backend", "SweepSummary", "Execution", "Plan", "BACKENDS"]

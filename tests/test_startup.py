@@ -119,15 +119,13 @@ def test_every_config_file_is_package_data():
         assert any(fnmatch.fnmatch(rel.name, g) for g in globs), rel
 
 
-def test_no_module_but_the_store_lock_imports_fcntl():
-    """fcntl exists on POSIX only: a module-level import elsewhere would stop fcomp from
-    importing on Windows (the lock itself is fcomp.store's)."""
+def test_no_module_imports_fcntl_at_module_level():
+    """fcntl exists on POSIX only: a module-level import would stop fcomp from importing on
+    Windows (the locks of fcomp.outdir import it where they take a lock)."""
     import ast
 
     for path in sorted((ROOT / "fcomp").rglob("*.py")):
-        if path.name == "store.py":
-            continue
         tree = ast.parse(path.read_text())
-        names = {a.name for node in ast.walk(tree) if isinstance(node, (ast.Import, ast.ImportFrom))
+        names = {a.name for node in tree.body if isinstance(node, (ast.Import, ast.ImportFrom))
                  for a in (node.names if isinstance(node, ast.Import) else [ast.alias(node.module or "")])}
         assert "fcntl" not in names, path

@@ -16,7 +16,7 @@ from typer.testing import CliRunner
 from fcomp import config, store
 from fcomp.cli import app
 from fcomp.errors import ParameterError
-from fcomp.runner import WORKER_START_S, choose_backend, effective_jobs, expected_cost
+from fcomp.backends import WORKER_START_S, choose_backend, effective_jobs, expected_cost
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()

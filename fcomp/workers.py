@@ -1,0 +1,133 @@
+"""Worker processes of a sweep: they leave Ctrl-C to the driver and end with it, and a run
+can be run alone.
+
+A Ctrl-C in a terminal reaches every process of the foreground group; the driver stops its
+workers itself, so the workers ignore it (no traceback of theirs on the terminal): they are
+started with SIGINT blocked (:func:`children_ignore_ctrl_c`: a signal mask is inherited
+through fork and exec, so this covers their start-up), then ignore it, loky's through
+:func:`init_worker`, a local Dask cluster's through :func:`dask_setup` (a Dask preload). Loky workers would also outlive a driver killed by SIGKILL or a closed terminal
+and keep computing the runs queued for them, for minutes, as orphans: :func:`init_worker`
+asks Linux to kill the worker when its parent dies (``prctl(PR_SET_PDEATHSIG)``, delivered
+even while the compiled kernel holds the interpreter; strictly, Linux sends it when the
+thread that started the worker ends: loky starts workers from the thread that submits work
+or from its pool's management thread, both alive as long as the pool); elsewhere a thread
+polls the parent's pid between kernel calls.
+Dask's nannies end their workers themselves.
+
+:func:`run_alone` runs one call in a fresh worker of its own, so that a run that kills its
+process (as the system's out-of-memory killer would) takes no other run with it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import logging
+import os
+import re
+import signal
+import sys
+import threading
+import time
+from concurrent.futures import TimeoutError
+from typing import Any, Callable, Iterator
+
+#: prctl option of <linux/prctl.h>: the signal a process gets when its parent dies.
+PR_SET_PDEATHSIG = 1
+#: How often the fallback watch looks at the parent's pid [s].
+POLL_INTERVAL = 0.5
+
+
+def init_worker(parent_pid: int) -> None:
+    """Initializer of a loky worker: ignore Ctrl-C, end when ``parent_pid`` (the sweep's
+    driver) is gone."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _watch_parent(parent_pid)
+
+
+def dask_setup(worker: Any) -> None:
+    """Dask preload hook (``preload=["fcomp.workers"]``) of a local cluster's worker process:
+    it ignores Ctrl-C, the driver closes the cluster; and it logs only critical events (its
+    errors when the scheduler goes away at the end or on an interrupt would otherwise fill
+    the terminal; the driver's scheduler and nannies still report restarts and failures)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
+
+
+def _watch_parent(parent_pid: int) -> None:
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0:
+            if os.getppid() != parent_pid:  # the parent died before the request
+                os._exit(1)
+            return
+
+    def poll() -> None:
+        while os.getppid() == parent_pid:
+            time.sleep(POLL_INTERVAL)
+        os._exit(1)
+
+    threading.Thread(target=poll, name="fcomp-watch-parent", daemon=True).start()
+
+
+@contextlib.contextmanager
+def children_ignore_ctrl_c() -> Iterator[None]:
+    """Processes started inside start with SIGINT blocked, and so do the threads started
+    inside (the thread that starts a process may be one of joblib's or Dask's). This
+    process still gets Ctrl-C: a helper thread that does not block SIGINT receives it, and
+    Python runs the handler in the main thread, as always, at its next bytecode; so blocking
+    waits in the main thread must poll. No effect outside the main thread."""
+    if not hasattr(signal, "pthread_sigmask") or \
+            threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    # multiprocessing's resource tracker, started with the first worker, unblocks SIGINT
+    # in the thread that starts it (CPython up to 3.13): start it before blocking
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    done = threading.Event()
+    receiver = threading.Thread(target=done.wait, name="fcomp-signals", daemon=True)
+    receiver.start()
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        done.set()
+
+
+class WorkerDied(Exception):
+    """The worker process running a call ended without returning (killed, crashed)."""
+
+
+def run_alone(fn: Callable[..., Any], *args: Any) -> Any:
+    """``fn(*args)`` in a fresh worker process of its own; WorkerDied, with the worker's exit
+    code in its message, when that process dies before returning."""
+    from joblib.externals.loky import BrokenProcessPool, ProcessPoolExecutor
+
+    executor = ProcessPoolExecutor(max_workers=1, initializer=init_worker,
+                                   initargs=(os.getpid(),))
+    try:
+        future = executor.submit(fn, *args)
+        while True:  # polled, so that Ctrl-C is seen (children_ignore_ctrl_c)
+            try:
+                return future.result(timeout=POLL_INTERVAL)
+            except TimeoutError:
+                continue
+    except BrokenProcessPool as exc:
+        raise WorkerDied(exit_codes(exc)) from None
+    finally:
+        executor.shutdown(wait=True, kill_workers=True)
+
+
+def exit_codes(exc: BaseException) -> str:
+    """'exit code SIGKILL(-9)' from loky's message on a worker that died, or its first line."""
+    found = re.search(r"exit codes? of the workers? (?:are|is) \{([^}]*)\}", str(exc))
+    if found:
+        return f"exit code {found.group(1)}"
+    return str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+
+
+__all__ = ["init_worker", "dask_setup", "children_ignore_ctrl_c", "run_alone", "WorkerDied",
+           "exit_codes"]
