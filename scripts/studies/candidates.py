@@ -25,20 +25,20 @@ CANDIDATES = {
     "committed": {},
     "no projection (as printed)": {"observer.a_max": DROP},
     "projection a_max = 10": {"observer.a_max": 10.0},
-    "settling band 1 %": {"metrics.settle_band": 0.01},
+    "projection a_max = 2 Fc/M = 1.6": {"observer.a_max": 1.6},
+    "bound on the compensation only": {"observer.bound_on": "compensation"},
+    "law fed with u, not u/M (gamma = M)": {"observer.gamma": 5.0},
     "settling band 2 %": {"metrics.settle_band": 0.02},
     "settling band 5 %": {"metrics.settle_band": 0.05},
     "metrics on x_o": {"metrics.signal": "x_o"},
+    "steady state = mean of the last 1 s": {"metrics.final_window": 1.0},
     "Kp=5, Kv=15, filter on": {"controller.Kp": 5.0, "controller.Kv": 15.0,
                                "reference.filter": True},
     "pade2 = eq. (28) reading": {"cases.pade2": {"predictor.name": "pade2_eq28"}},
-    "hermite delay interpolation": {"measurement.interp": "hermite"},
     "step at t = 1 s (horizon 41 s)": {"reference.start": 1.0, "solver.horizon": 41.0},
     "stick-slip Coulomb (T2)": {"friction.model": "stick_slip"},
-    "Coulomb step 5e-4 (T2)": {"solver.step": 5e-4},
-    "Coulomb step 1e-3 (T2)": {"solver.step": 1e-3},
-    "Coulomb step 2e-3 (T2)": {"solver.step": 2e-3, "solver.log_interval": 2e-3},
-    "Coulomb step 5e-3 (T2)": {"solver.step": 5e-3, "solver.log_interval": 5e-3},
+    "plain rk4, h = 1e-4 (T2)": {"solver.method": "rk4", "solver.step": 1e-4},
+    "plain rk4, h = 2.5e-5 (T3)": {"solver.method": "rk4", "solver.step": 2.5e-5},
 }
 
 
@@ -60,7 +60,8 @@ def main(names: list[str]) -> None:
     print("|---|---|---|---|---|")
     for name in names or CANDIDATES:
         change = CANDIDATES[name]
-        tables = ["table2"] if "(T2)" in name else ["table2", "table3"]
+        tables = (["table2"] if "(T2)" in name else ["table3"] if "(T3)" in name
+                  else ["table2", "table3"])
         cols, bad, p2 = [], [], []
         with tempfile.TemporaryDirectory() as out:
             for t in tables:
