@@ -41,9 +41,9 @@ LEGEND = {
          "reached a_c or the bound and the mass the reference)",
     "G": "final value of an observer row: ours stops short of the printed value (the mass "
          "sticks before a_hat converges; at rest G(v) = 0 freezes e, eq. (6))",
-    "S": "step-sensitive: at half the step the cell moves by more than the tolerance (sign "
-         "friction and the sgn(v_hat) of the compensation switch at the step's resolution "
-         "near rest), so the model does not fix this number to the paper's precision",
+    "S": "step-sensitive: at half the step the cell moves by more than the tolerance, so "
+         "the number is not fixed by the model to the comparison's precision (with the "
+         "event-located method of the committed configs, no cell is)",
     "H": "rise or settling time of an observer row whose estimate never touched a bound "
          "(in these tables the exact-velocity rows): the transient differs from the paper's "
          "without one identified cause",
