@@ -36,6 +36,9 @@ from typing import Any, Callable, Iterator
 PR_SET_PDEATHSIG = 1
 #: How often the fallback watch looks at the parent's pid [s].
 POLL_INTERVAL = 0.5
+#: Warning filters (PYTHONWARNINGS entries) of the resource-tracker processes.
+TRACKER_QUIET = ("ignore::UserWarning:multiprocessing.resource_tracker",
+                 "ignore::UserWarning:joblib.externals.loky.backend.resource_tracker")
 
 
 def init_worker(parent_pid: int) -> None:
@@ -81,6 +84,11 @@ def children_ignore_ctrl_c() -> Iterator[None]:
             threading.current_thread() is not threading.main_thread():
         yield
         return
+    # the resource trackers (multiprocessing's and loky's, each a process of its own) list
+    # at their end the semaphores of a pool the interrupt left behind, as warnings on the
+    # terminal; the driver's one line says what happened, so they start without them
+    previous_warnings = os.environ.get("PYTHONWARNINGS")
+    os.environ["PYTHONWARNINGS"] = ",".join(filter(None, [previous_warnings, *TRACKER_QUIET]))
     # multiprocessing's resource tracker, started with the first worker, unblocks SIGINT
     # in the thread that starts it (CPython up to 3.13): start it before blocking
     from multiprocessing import resource_tracker
@@ -95,6 +103,10 @@ def children_ignore_ctrl_c() -> Iterator[None]:
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
         done.set()
+        if previous_warnings is None:
+            os.environ.pop("PYTHONWARNINGS", None)
+        else:
+            os.environ["PYTHONWARNINGS"] = previous_warnings
 
 
 class WorkerDied(Exception):

@@ -260,6 +260,32 @@ def _wait_running(proc: subprocess.Popen, seconds: float) -> None:
     assert wait_for(lambda: sum(p.cpu_times()[:2]) >= seconds, 60)
 
 
+#: A driver that leaves its pool's semaphores behind, as an interrupt can while the workers
+#: start: it kills its worker and exits without shutting the pool down.
+LEAKING_DRIVER = """
+import contextlib, os, signal, sys
+from joblib.externals.loky import get_reusable_executor
+from fcomp.workers import children_ignore_ctrl_c
+with children_ignore_ctrl_c() if sys.argv[1] == "fcomp" else contextlib.nullcontext():
+    executor = get_reusable_executor(max_workers=1)
+    executor.submit(abs, -1).result()
+    for process in list(executor._processes.values()):
+        os.kill(process.pid, signal.SIGKILL)
+    os._exit(0)
+"""
+
+
+@pytest.mark.parametrize("start", ["plain", "fcomp"])
+def test_resource_trackers_do_not_warn_about_an_interrupted_pool(start):
+    """The resource tracker outlives its driver and lists the leaked semaphores on the
+    terminal when it ends (loky's, in a CI run interrupted at 4 s); started by fcomp it stays
+    silent. The plain start shows that the driver does leak them."""
+    done = subprocess.run([sys.executable, "-c", LEAKING_DRIVER, start], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 0
+    assert ("leaked semlock" in done.stderr) == (start == "plain"), done.stderr
+
+
 def test_sigint_during_a_run_keeps_outputs_whole(tmp_path):
     """Once the interrupt reaches Python, `fcomp run` says so in one line, exits 130 and
     writes no output file."""
