@@ -29,10 +29,11 @@ SCHEDULER_ENV = "FCOMP_SCHEDULER"
 WORKER_START_S = 5.0
 
 #: Kernel seconds per RK4 step on an idle core (docs/performance.md, section 1: 205 ns
-#: Coulomb, 230 ns LuGre, 270 ns with the exponential bristle step), and the cost of a run
-#: besides its steps: its metrics and its two Parquet files, the zstd-compressed response
-#: the larger part (about 30 ms idle).
-STEP_S = {"lugre": 2.3e-7, "lugre_exp": 2.7e-7, "other": 2.1e-7, "events": 1.3e-6}
+#: Coulomb, 230 ns LuGre, 270 ns with the exponential bristle step; rk4_events 1.4-2.4 us
+#: on the runs of Tables 2 and 3, located events and dense output included), and the cost
+#: of a run besides its steps: its metrics and its two Parquet files, the zstd-compressed
+#: response the larger part (about 30 ms idle).
+STEP_S = {"lugre": 2.3e-7, "lugre_exp": 2.7e-7, "other": 2.1e-7, "events": 1.8e-6}
 RUN_OVERHEAD_S = 0.03
 
 
@@ -40,7 +41,7 @@ def expected_cost(run: Run) -> float:
     """Seconds one run is expected to take in one process (the kernel's steps and the
     per-run overhead); used to choose the backend, never to stop a run."""
     s = run.params.solver
-    if s.method == "rk4_events":  # (bench/step_halving.py: about 1.3 us per step)
+    if s.method == "rk4_events":
         per_step = STEP_S["events"]
     elif run.params.friction.model == "lugre":
         per_step = STEP_S["lugre_exp" if s.method == "rk4_lugre_exp" else "lugre"]

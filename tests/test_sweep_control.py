@@ -174,9 +174,9 @@ def test_auto_backend_keeps_small_sweeps_in_one_process(small_config):
     assert sum(expected_cost(r) for r in runs) < WORKER_START_S
     assert choose_backend("auto", 2, runs) == ("sequential", 1)
     assert choose_backend("loky", 2, runs) == ("loky", 2)
-    table3 = config.load("table3").runs  # 42 LuGre runs of 1.6M steps: about 16 s
+    table3 = config.load("table3").runs  # 42 LuGre runs of 160k event-located steps: 13 s
     assert choose_backend("auto", 2, table3) == ("loky", 2)
-    long = config.load("table3", base={"solver.horizon": 400.0}).runs[:3]  # 3.7 s each
+    long = config.load("table3", base={"solver.horizon": 400.0}).runs[:3]  # 2.9 s each
     assert choose_backend("auto", 8, long) == ("loky", 3)  # no idle workers
     assert choose_backend("auto", 1, table3) == ("sequential", 1)
 
