@@ -135,6 +135,10 @@ def sweep(
     responses: Annotated[bool, typer.Option(
         help="Keep each run's response (about 1 MB a run), so that changed metrics.* "
              "re-measure instead of re-simulating; --no-responses for large sampled sweeps.")] = True,
+    check_step: Annotated[bool, typer.Option(
+        "--check-step", help="Also run every run at half its step: metrics.parquet gets each "
+                             "metric's difference, the report marks the cells that move by "
+                             "more than 0.01 s / 0.001.")] = False,
 ) -> None:
     """Run every simulation of CONFIG and write OUT/<name>/metrics.parquet and table.parquet.
 
@@ -146,33 +150,38 @@ def sweep(
         _fail("--quiet and --verbose: choose one")
     with _interrupts("interrupted; finished runs are kept, rerun the same command to resume"):
         _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, only, set_,
-                       dry_run, quiet, verbose, responses)
+                       dry_run, quiet, verbose, responses, check_step)
 
 
 def _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, only, set_,
-                   dry_run, quiet, verbose, responses) -> None:
+                   dry_run, quiet, verbose, responses, check_step) -> None:
     """The work of ``fcomp sweep`` (its options as they came in)."""
     from fcomp import config as cfg
     from fcomp.console import SweepProgress, dry_run as listing
     from fcomp.errors import ParameterError
     from fcomp.overrides import parse_only, parse_sets
-    from fcomp.runner import plan, sweep as run_sweep
+    from fcomp.runner import plan, step_checks, sweep as run_sweep
     from fcomp.selection import select
 
     try:
         whole = cfg.load(config, base=parse_sets(set_) or None)
         selection = parse_only(only)
         exp = select(whole, selection)
+        checks = step_checks(exp.runs) if check_step else []
         if dry_run:
             states = plan(exp.runs, out / exp.name, force, timeseries).states()
             typer.echo(listing(exp, states, str(out / exp.name), len(whole.runs)))
+            if checks:
+                to_run = len(plan(checks, out / exp.name, force, timeseries).todo)
+                typer.echo(f"and {len(checks)} runs at half the step (--check-step), "
+                           f"{to_run} to run")
             return
         mode = "off" if quiet else "bar" if sys.stderr.isatty() else "plain"
-        with _one_line_warnings(), SweepProgress(exp, mode, verbose) as shown:
+        with _one_line_warnings(), SweepProgress(exp, mode, verbose, checks=checks) as shown:
             summary = run_sweep(whole, out, jobs=jobs, backend=backend, force=force,
                                 timeseries=timeseries, scheduler=scheduler,
                                 progress=shown.update, notify=shown.notify, only=selection,
-                                responses=responses)
+                                responses=responses, check_step=check_step)
     except ParameterError as exc:
         _fail(str(exc))
     typer.echo(_summary_line(summary, len(whole.runs)), err=True)
@@ -186,10 +195,11 @@ def _summary_line(s, of: int) -> str:
     """'10 runs: 10 ran, 0 already done, 0 failed; 2.1 s on 2 loky workers -> results/x'."""
     measured = f"{s.remeasured} re-measured (not run), " if s.remeasured else ""
     measured += f"{s.others} done by another sweep, " if s.others else ""
-    chosen = f" (selected from {of})" if of != s.total else ""
+    chosen = f" (selected from {of})" if of != s.total - s.checks else ""
+    chosen += f" and {s.checks} at half the step" if s.checks else ""
     how = ("" if not s.backend else " in this process" if s.backend == "sequential"
            else " on dask" if s.backend == "dask" else f" on {s.workers} {s.backend} workers")
-    return (f"{s.total} runs{chosen}: {s.ran} ran, {measured}{s.skipped} already done, "
+    return (f"{s.total - s.checks} runs{chosen}: {s.ran} ran, {measured}{s.skipped} already done, "
             f"{len(s.failed)} failed; {s.wall_time:.1f} s{how} -> {s.out}")
 
 

@@ -10,9 +10,9 @@ from __future__ import annotations
 import math
 import sys
 import time
-from typing import Any, TextIO
+from typing import Any, Iterable, TextIO
 
-from fcomp.config import Experiment
+from fcomp.config import Experiment, Run
 from fcomp.relevance import acting
 from fcomp.selection import varying
 
@@ -60,13 +60,17 @@ class SweepProgress:
 
     ``mode``: "bar" (rich, for a terminal), "plain" (a line every PLAIN_EVERY_S) or "off";
     ``verbose`` adds a line per finished run with its labels and the config's table
-    metrics (in every mode)."""
+    metrics (in every mode); ``checks``: the sweep's half-step runs (--check-step)."""
 
     def __init__(self, exp: Experiment, mode: str = "plain", verbose: bool = False,
-                 stream: TextIO | None = None, every: float = PLAIN_EVERY_S):
+                 stream: TextIO | None = None, every: float = PLAIN_EVERY_S,
+                 checks: Iterable[Run] = ()):
         self.mode, self.verbose, self.every = mode, verbose, every
         self.stream = stream if stream is not None else sys.stderr
         self.labels = {r.run_hash: r.labels for r in exp.runs}
+        # the half-step runs of --check-step (fcomp.stepcheck) show their step
+        self.labels |= {r.run_hash: {**r.labels, "solver.step": r.params.solver.step}
+                        for r in checks}
         self.metrics = tuple(exp.spec.table.metrics)
         self.failed = 0
         self.start = time.monotonic()

@@ -7,7 +7,9 @@ a column per value of the config's column axis (T_d for the paper's tables).
 
 - ``text`` and ``markdown``: one table per metric, each cell ``ours (paper difference)``;
   ✓ marks a cell within the reproduction tolerance, and the paper's footnote mark (*, •,
-  †) follows our value where the cell used a reduced N. Text tables fit a width (the
+  †) follows our value where the cell used a reduced N; ‡ marks a cell that moves by more
+  than fcomp.stepcheck.STEP_TOLERANCE at half the step (``fcomp sweep --check-step``), with
+  a line under the tables. Text tables fit a width (the
   terminal's): row names wrap inside their column and, when even that is too wide, the
   columns are split over several tables; a row is never broken across lines.
 - ``latex``: pandas' Styler with booktabs rules and the metrics as grouped column heads.
@@ -29,6 +31,7 @@ from fcomp import robust, store
 from fcomp.errors import ParameterError, lower_first
 from fcomp.paper import TOLERANCE, published
 from fcomp.registry import REPORT_FORMATS as FORMATS
+from fcomp.stepcheck import exceeds, tolerance_text
 from fcomp.table import CASE, TableLayout, axis_label, cells
 from fcomp.tune_report import find_tuned, tuned_report
 
@@ -40,6 +43,9 @@ WITHIN = "✓"
 
 #: The derivative-filter coefficient N of the paper's tables unless a footnote says other.
 PAPER_N = 100.0
+
+#: The mark of a cell that is not converged in the solver's step (fcomp.stepcheck).
+STEP_MARK = "‡"
 
 #: Narrowest a wrapped row-name column gets, in characters.
 MIN_ROW_WIDTH = 24
@@ -118,10 +124,32 @@ def footnotes(paper_table: int | None) -> dict[float, str]:
 
 
 def _mark(rec: Any, marks: dict[float, str]) -> str:
+    return _n_mark(rec, marks) + (STEP_MARK if _moves(rec) else "")
+
+
+def _moves(rec: Any) -> bool:
+    return exceeds(rec["metric"], rec.get("step_diff", math.nan))
+
+
+def _n_mark(rec: Any, marks: dict[float, str]) -> str:
     n = rec["N"]
     if n is None or (isinstance(n, float) and math.isnan(n)) or float(n) == PAPER_N or not marks:
         return ""
     return marks.get(float(n), f"[N={float(n):g}]")
+
+
+def step_note(long: pd.DataFrame) -> str:
+    """The line under the tables of a step-checked result, '' for one not checked."""
+    if "step_diff" not in long or not long["step_diff"].notna().any():
+        return ""
+    checked = int(long["step_diff"].notna().sum())
+    moved = sum(_moves(rec) for rec in long.to_dict("records"))
+    if not moved:
+        return (f"step checked (--check-step): all {checked} checked cells move by at most "
+                f"{tolerance_text()} (rise, settling, steady state) at half the step")
+    return (f"{STEP_MARK} moves by more than {tolerance_text()} (rise, settling, steady state) "
+            f"at half the step (--check-step): {moved} of {checked} checked cells are not "
+            "converged in the solver's step")
 
 
 def cell_parts(rec: Any, has_paper: bool, marks: dict[float, str]) -> tuple[str, ...]:
@@ -217,8 +245,8 @@ def render(long: pd.DataFrame, layout: TableLayout, fmt: str, title: str,
         else:
             out.append(_text_tables(name, rows, header, body, width))
     top = [f"### {title}", ""] if fmt == "markdown" else [textwrap.fill(title, width or 10_000)]
-    tail = [textwrap.fill(legend, width) if legend and width and fmt == "text" else legend] \
-        if legend else []
+    tail = [textwrap.fill(line, width) if width and fmt == "text" else line
+            for line in (legend, step_note(long)) if line]
     return "\n".join(top + ([""] if fmt != "markdown" else []) + out + tail) + "\n"
 
 
@@ -272,9 +300,10 @@ def _tex_cell(rec: Any, has_paper: bool, marks: dict[float, str]) -> str:
     difference beside it, the N mark as a superscript."""
     if rec["status"] != "ok":
         return str(rec["status"])
-    mark = _mark(rec, marks)
+    mark = _n_mark(rec, marks)
     tex_mark = {"*": "$^{*}$", "•": "$^{\\bullet}$", "†": "$^{\\dagger}$"}.get(
         mark, f"$^{{\\mathrm{{{mark}}}}}$" if mark else "")
+    tex_mark += "$^{\\ddagger}$" if _moves(rec) else ""
     ours = number(rec["ours"]).replace("—", "--")
     ours = f"\\textbf{{{ours}}}" if rec["within"] else ours
     if not has_paper or math.isnan(rec["paper"]):
@@ -296,7 +325,8 @@ def _latex(long: pd.DataFrame, layout: TableLayout, title: str,
     table = pd.concat(frames, axis=1)
     styler = table.style.format_index(escape="latex", axis=0)
     legend = _legend(long, marks).replace(WITHIN, "bold:")
-    caption = f"{title}. {legend}" if legend else title
+    note = step_note(long)
+    caption = ". ".join(filter(None, [title, legend, note]))
     return styler.to_latex(hrules=True, multicol_align="c", column_format="l" + "r" * table.shape[1],
                            caption=_tex_escape(caption), position_float="centering",
                            environment="table")
@@ -304,7 +334,8 @@ def _latex(long: pd.DataFrame, layout: TableLayout, title: str,
 
 def _tex_escape(text: str) -> str:
     for a, b in (("\\", "\\textbackslash{}"), ("_", "\\_"), ("%", "\\%"), ("&", "\\&"),
-                 ("#", "\\#"), ("•", "$\\bullet$"), ("†", "$\\dagger$"), ("*", "$^{*}$")):
+                 ("#", "\\#"), ("•", "$\\bullet$"), ("†", "$\\dagger$"), ("*", "$^{*}$"),
+                 (STEP_MARK, "$\\ddagger$")):
         text = text.replace(a, b)
     return text
 

@@ -33,12 +33,14 @@ import pandas as pd
 from fcomp import __version__, outdir, robust, store
 from fcomp.backends import _backend, check_backend, choose_backend, effective_jobs
 from fcomp.config import Experiment, Run
+from fcomp.errors import ParameterError
 from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, response_metrics, result_metrics
 from fcomp.params import flatten, metrics_hash
 from fcomp.provenance import provenance
 from fcomp.registry import BACKENDS
 from fcomp.relevance import acting
 from fcomp.simulate import simulate
+from fcomp.stepcheck import halved, with_step_diffs
 from fcomp.table import CASE, SAMPLE, paper_layout
 from fcomp.workers import WorkerDied, children_ignore_ctrl_c, run_alone
 
@@ -57,6 +59,7 @@ class SweepSummary:
     backend: str = ""  # how the runs ran ("sequential", "loky", ...), "" when none ran
     workers: int = 0
     others: int = 0  # runs another process computed while this sweep waited for them
+    checks: int = 0  # of total: runs again at half the step (--check-step, fcomp.stepcheck)
 
 
 @dataclass(frozen=True)
@@ -393,9 +396,11 @@ def sweep(
     notify: Callable[[str], None] | None = None,
     only: dict[str, list[Any]] | None = None,
     responses: bool = True,
+    check_step: bool = False,
 ) -> SweepSummary:
     """Run every run of ``exp`` not yet in ``out/<name>`` (:func:`execute`), then merge
-    the tables.
+    the tables. ``check_step`` runs each of them again at half its step
+    (:func:`step_checks`); the tables then hold the metrics' step differences.
 
     Failures (diverged or error) of this sweep and of earlier, resumed ones are listed in
     the summary. ``only`` runs a subset (fcomp.selection); the tables are still those of
@@ -407,17 +412,57 @@ def sweep(
     start = time.perf_counter()
     whole, exp = exp, select(exp, only or {})
     target = checked_target(out, exp.name, jobs, backend, timeseries)
-    done = execute(exp.runs, target, jobs=jobs, backend=backend, force=force,
+    checks = step_checks(exp.runs) if check_step else []
+    done = execute([*exp.runs, *checks], target, jobs=jobs, backend=backend, force=force,
                    timeseries=timeseries, scheduler=scheduler, progress=progress,
                    notify=notify, responses=responses)
     df = merge(whole, target)
     chosen = {r.run_hash for r in exp.runs}
     failed = [_failure_line(exp, row) for _, row in df.iterrows()
               if row["status"] != "ok" and row["run_hash"] in chosen]
-    return SweepSummary(target, len(exp.runs), done.ran,
-                        len(exp.runs) - done.ran - done.others - done.remeasured,
+    total = len(exp.runs) + len(checks)
+    return SweepSummary(target, total, done.ran,
+                        total - done.ran - done.others - done.remeasured,
                         tuple(failed), time.perf_counter() - start, done.remeasured,
-                        done.backend, done.workers, done.others)
+                        done.backend, done.workers, done.others, len(checks))
+
+
+def step_checks(runs: Sequence[Run]) -> list[Run]:
+    """The half-step run of each of ``runs`` (fcomp.stepcheck.halved) that is not itself one
+    of ``runs``; a ParameterError naming the run when a halved step is refused (too many
+    steps)."""
+    own = {r.run_hash for r in runs}
+    out: dict[str, Run] = {}
+    for r in runs:
+        try:
+            half = halved(r)
+        except ParameterError as exc:
+            raise ParameterError(f"--check-step: {exc}") from None
+        if half.run_hash not in own:
+            out.setdefault(half.run_hash, half)
+    return list(out.values())
+
+
+def _step_check_rows(runs: Sequence[Run], target: Path) -> dict[str, dict[str, Any]]:
+    """run_hash -> the stored row of its half-step run, measured under the same
+    conventions, for the runs of ``runs`` that have one on disk (read under the lock)."""
+    own = {r.run_hash for r in runs}
+    if not any(p.stem not in own for p in store.run_dir(target).glob("*.parquet")):
+        return {}  # no file but the runs' own: no check to look for (halving costs ~1 ms)
+    halves = {}
+    for r in runs:
+        with contextlib.suppress(ParameterError):  # a step that cannot be halved: no check
+            halves[r.run_hash] = halved(r)
+    if not halves:
+        return {}
+    rows = store.read_runs(target, {h.run_hash for h in halves.values()},
+                           {h.run_hash: run_schema(h) for h in halves.values()})
+    if rows.empty:
+        return {}
+    by_hash = {row["run_hash"]: row for row in rows.to_dict("records")}
+    return {h: by_hash[half.run_hash] for h, half in halves.items()
+            if half.run_hash in by_hash
+            and by_hash[half.run_hash]["metrics_hash"] == metrics_hash(half.metrics)}
 
 
 def _failure_line(exp: Experiment, row) -> str:
@@ -441,6 +486,7 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
         df = df.assign(_order=df["run_hash"].map(order)).sort_values("_order")
         df = df.drop(columns="_order").reset_index(drop=True)
         df[CASE] = df["run_hash"].map(cases)
+        df = with_step_diffs(df, _step_check_rows(exp.runs, target))
         if samples:  # a config with sampled axes: its table is the summary over the draws
             df[SAMPLE] = df["run_hash"].map(samples)
         meta = {"config": exp.source, "name": exp.name, "paper_table": exp.spec.paper_table,
@@ -453,4 +499,4 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
 
 
 __all__ = ["sweep", "execute", "checked_target", "plan", "run_one", "run_schema", "remeasure",
-           "merge", "choose_backend", "SweepSummary", "Execution", "Plan", "BACKENDS"]
+           "merge", "step_checks", "choose_backend", "SweepSummary", "Execution", "Plan", "BACKENDS"]

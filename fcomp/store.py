@@ -48,6 +48,7 @@ import pyarrow.parquet as pq
 from fcomp.errors import OutputError, ParameterError, RunFileWarning
 from fcomp.outdir import RUN_FOLDERS
 from fcomp.params import text_field_names
+from fcomp.stepcheck import CHECK_HASH
 
 META_KEY = b"fcomp"
 
@@ -416,9 +417,13 @@ def unreferenced(out: Path, keep: set[str]) -> list[Path]:
 
 
 def referenced(out: Path) -> set[str]:
-    """The run hashes of a sweep's merged metrics.parquet (every run of its last sweep)."""
+    """The run hashes of a sweep's merged metrics.parquet (every run of its last sweep, and
+    the half-step runs of a step check, fcomp.stepcheck)."""
     df, _ = read_table(out / "metrics.parquet")
-    return set(df["run_hash"]) if "run_hash" in df else set()
+    hashes = set(df["run_hash"]) if "run_hash" in df else set()
+    if CHECK_HASH in df:
+        hashes |= {h for h in df[CHECK_HASH] if isinstance(h, str)}
+    return hashes
 
 
 def remove(paths: list[Path]) -> int:

@@ -18,6 +18,7 @@ from pydantic import BaseModel, ConfigDict
 
 from fcomp.errors import ParameterError
 from fcomp.paper import CASE_LABELS, TOLERANCE
+from fcomp.stepcheck import SUFFIX as STEP_SUFFIX
 
 #: The name of the sweep axis that picks a case preset ([cases.NAME] of a config).
 CASE = "case"
@@ -133,6 +134,8 @@ def cells(df: pd.DataFrame, layout: TableLayout, pub: pd.DataFrame | None = None
                 "within": (abs(diff) <= TOLERANCE.get(metric, 0.0)
                            if not math.isnan(diff) else False),
                 "marker": _marker(pub, parts, column, metric),
+                # value at h/2 - value at h (fcomp.stepcheck), NaN when not checked
+                "step_diff": float(run.get(metric + STEP_SUFFIX, math.nan)),
                 "N": _norm(run.get("predictor.N")),
             })
     long = pd.DataFrame(out)
