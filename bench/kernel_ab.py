@@ -4,7 +4,7 @@
 
 PATH is another checkout of fcomp (for example ``git worktree add /tmp/before HEAD~3``).
 Each repetition runs one fresh process per checkout, alternating A B A B, and each process
-times one ``simulate()`` call in thread CPU time (numba cache warm; CPU time leaves out
+times one ``simulate()`` call in process CPU time (numba cache warm; CPU time leaves out
 waiting for a core on a shared machine) for a Coulomb and a LuGre run at h = 1e-5. Medians per step are printed as a markdown table; the logs
 of the two checkouts are compared too (bit-identical or not).
 """
@@ -28,9 +28,9 @@ out = {}
 for fr in ("coulomb", "lugre"):
     p = {"friction.model": fr, "solver.step": 1e-5, "solver.horizon": float(sys.argv[1])}
     simulate({**p, "solver.horizon": 0.01})  # load the cached kernel
-    c0 = time.thread_time()
+    c0 = time.process_time()
     r = simulate(p)
-    cpu = time.thread_time() - c0
+    cpu = time.process_time() - c0
     steps = round(p["solver.horizon"] / p["solver.step"])
     digest = hashlib.sha256(b"".join(r.data[c].tobytes() for c in r.data)).hexdigest()
     out[fr] = {"ns_per_step": cpu / steps * 1e9, "log": digest}

@@ -69,7 +69,7 @@ def kernel_call(kernel, overrides):
     def run():
         log = np.empty((log_rows(kp), NLOG))
         c0, w0 = time.thread_time(), time.perf_counter()
-        kernel(kp, y0, log)
+        kernel(kp, y0, log, np.zeros(1, dtype=np.int8))  # never stopped
         return time.perf_counter() - w0, time.thread_time() - c0, log
 
     return run, kp.n_steps
@@ -369,9 +369,43 @@ def render(res) -> str:
           "only allocation is the delay ring buffer, 64 bytes per step of delay (0.6 MB "
           "here).", ""]
     L += convergence_sections()
+    L += step_halving_section()
     L += sweep_sections()
     L += ["## Notes", "", textwrap.dedent(NOTES).strip(), ""]
     return "\n".join(L)
+
+
+def step_halving_section() -> list[str]:
+    """The step-halving study of the event-located method, from bench/step_halving.py."""
+    import step_halving
+
+    path = ROOT / "bench" / "results" / "step_halving.json"
+    if not path.exists():
+        return []
+    d = json.loads(path.read_text())
+    return ["### Event location: every run of Tables 2 and 3 at h and h/2", "",
+            f"From `python bench/step_halving.py` (bench/results/step_halving.json, "
+            f"{d['elapsed_s']:.0f} s on 2 workers, process CPU time). Each run of the "
+            "committed configs, with its method and step replaced, is run at h and h/2; it "
+            "agrees when its rise and settling times move by at most 0.01 s and its steady "
+            "state by at most 0.001.", "", step_halving.markdown(d), "",
+            textwrap.dedent(STEP_HALVING_NOTES).strip(), ""]
+
+
+#: What the step-halving table shows (figures from bench/results/step_halving.json).
+STEP_HALVING_NOTES = """\
+- Plain rk4 reaches 40 of 42 on neither table at any step tried: the sign friction and the
+  sgn(v_hat) of the compensation switch at the step's resolution, so its error shrinks only
+  as h (tests/test_events.py: order 1.00 with Coulomb switching, 4.0 for rk4_events). At the
+  smallest rk4 steps tried, rk4_events at the committed step costs 6.4x less CPU per
+  simulated second on Table 2 (2.03 against 12.94 ms, 42 against 32 runs agreeing) and 3.2x
+  less on Table 3 (7.98 against 25.15 ms, 42 against 39).
+- LuGre is smooth in v, but the compensation's sign is not: 975 located events a run
+  (median) make a Table 3 step cost about 2 us against rk4's 0.26 us; 2.5e-4 s is the
+  largest step at which every run agrees.
+- `fcomp sweep CONFIG --check-step` is the same check on any sweep, stored per run
+  (`{metric}_step_diff` in metrics.parquet) and marked per cell by `fcomp report`.
+"""
 
 
 def convergence_sections() -> list[str]:

@@ -60,9 +60,9 @@ def measure(job):
     from fcomp.metrics import result_metrics
 
     label, params, conventions = job
-    c0 = time.thread_time()
+    c0 = time.process_time()
     r = simulate(params)
-    cpu = time.thread_time() - c0
+    cpu = time.process_time() - c0
     m = result_metrics(r, conventions)
     return (label, r.status, {k: m[k] for k in TOL}, cpu / params.solver.horizon,
             r.n_events)

@@ -64,8 +64,8 @@ from fcomp.blocks.observer import g_prime, g_value
 from fcomp.blocks.predictor import EXACT, NONE as NONE_PREDICTOR, predict_velocity, predictor_rate
 from fcomp.blocks.reference import next_edge
 from fcomp.jit import njit
-from fcomp.kernel import (B_V, B_VMV, B_X, B_XM2, DIVERGED, OK, controller, rk4_update, stage,
-                          state_of, with_bristle)
+from fcomp.kernel import (B_V, B_VMV, B_X, B_XM2, DIVERGED, INTERRUPTED, OK, STOP_MASK,
+                          controller, rk4_update, stage, state_of, with_bristle)
 from fcomp.packing import NSTATE, V, VMV, W0, W1, W2, W3, WH, X, XM2, ZB, ZO
 from fcomp.registry import STATUS
 
@@ -365,11 +365,11 @@ def _next_stop(t_end, bt, bhead, bn, t_edge, t_fc):
     return min(t_end, bt[bhead] if bn > 0 else math.inf, t_edge, t_fc)
 
 
-@njit
-def simulate_events_kernel(p, y0, log):
+@njit(nogil=True)
+def simulate_events_kernel(p, y0, log, stop):
     """Integrate the loop from y0 with the event-located method; fill ``log`` like
-    fcomp.kernel.simulate_kernel. Returns (rows written, status, time of the failure or
-    nan, number of switching instants located)."""
+    fcomp.kernel.simulate_kernel (and stopped by ``stop`` like it). Returns (rows written,
+    status, time of the failure or nan, number of switching instants located)."""
     h = p.solver_step
     n_steps = p.n_steps
     bound = p.solver_bound
@@ -451,6 +451,10 @@ def simulate_events_kernel(p, y0, log):
     n_events = 0
     until_log = 0
     for i in range(n_steps + 1):
+        if (i & STOP_MASK) == 0 and stop[0] != 0:  # the caller's stop (fcomp.simulate)
+            status = INTERRUPTED
+            t_fail = t
+            break
         if noisy and i > 0:  # one draw per grid step, as fcomp.kernel does
             nx = p.measurement_noise_x * np.random.standard_normal()
             nv = p.measurement_noise_v * np.random.standard_normal()

@@ -36,7 +36,10 @@ B_X, B_V, B_VMV, B_XM2 = (DELAYED.index(n) for n in ("x", "v", "v_m", "x_m2"))
 NBUF = NDELAYED
 EXP_BRISTLE = METHOD["rk4_lugre_exp"]
 OPEN_LOOP = CONTROLLER["open_loop"]
-OK, DIVERGED = STATUS["ok"], STATUS["diverged"]
+OK, DIVERGED, INTERRUPTED = STATUS["ok"], STATUS["diverged"], STATUS["interrupted"]
+#: The kernels look at their stop flag on the grid steps i with i & STOP_MASK == 0, every
+#: 4096 steps: about 1 ms of rk4, 8 ms of rk4_events.
+STOP_MASK = 4095
 
 assert (X, V, ZB) == (0, 1, 2) and NSTATE == 17  # state_of, stage, with_bristle spell these out
 
@@ -190,11 +193,12 @@ def measure(buf, init, q_true, q_model, i, s, y, p, nx, nv):
     return x_o, v_o, vmd, xmd
 
 
-@njit
-def simulate_kernel(p, y0, log):
+@njit(nogil=True)
+def simulate_kernel(p, y0, log, stop):
     """Integrate the loop from y0 with the parameters p (fcomp.packing.KernelParams); fill
     ``log`` (rows of LOG_COLUMNS, every p.log_every steps). Returns (rows written, status
-    OK / DIVERGED, time of divergence or nan)."""
+    OK / DIVERGED / INTERRUPTED, time of divergence or of the stop, or nan). ``stop`` is a
+    one-element array another thread may set non-zero to stop the run (fcomp.simulate)."""
     h = p.solver_step
     n_steps = p.n_steps
     log_every = p.log_every
@@ -220,6 +224,10 @@ def simulate_kernel(p, y0, log):
     until_log = 0  # steps until the next logged sample
     for i in range(n_steps + 1):
         t = i * h
+        if (i & STOP_MASK) == 0 and stop[0] != 0:
+            status = INTERRUPTED
+            t_fail = t
+            break
         s += 1
         if s == size:
             s = 0

@@ -2,11 +2,18 @@
 
 :func:`simulate` packs a :class:`~fcomp.params.SimParams` into the tuple of scalars the
 compiled kernel reads (fcomp.packing), runs it and wraps the log in a :class:`SimResult`.
-A run that diverges is a result with ``status == "diverged"``, not an exception.
+A run that diverges is a result with ``status == "diverged"``, not an exception; a run
+stopped by Ctrl-C (or SIGTERM, SIGHUP under the command line) raises KeyboardInterrupt
+within a few milliseconds, however long it is (:func:`stoppable`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
+import socket
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -17,7 +24,7 @@ from fcomp import kernel
 from fcomp.registry import METHOD
 from fcomp.packing import LOG_COLUMNS, NLOG, initial_state, log_rows, pack
 from fcomp.params import SimParams, make_params
-from fcomp.registry import STATUS_NAMES
+from fcomp.registry import STATUS, STATUS_NAMES
 
 
 @dataclass(frozen=True)
@@ -46,6 +53,81 @@ class SimResult:
         return pd.DataFrame(self.data)
 
 
+#: Steps from which a run can be stopped by a signal (fcomp.simulate.stoppable): below,
+#: the kernel ends within about 13 ms of rk4 (0.1 s of rk4_events) anyway.
+STOPPABLE_STEPS = 50_000
+#: The signals that stop a kernel: those the command line ends on (fcomp.cli); any other
+#: signal with a Python handler waits for the run to end, as before.
+STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM, signal.SIGHUP})
+
+
+def _run_kernel(run, args: tuple, steps: int):
+    """``run(*args, stop)``, a kernel entry point (fcomp.kernel, fcomp.events): in the main
+    thread, on a run of ``steps`` >= STOPPABLE_STEPS, a signal that Python handles (Ctrl-C,
+    or SIGTERM under the CLI) stops the kernel within one check of its stop flag and the
+    signal's handler then runs as usual (KeyboardInterrupt); a kernel stopped for a
+    handler that does not raise raises KeyboardInterrupt here."""
+    stop = np.zeros(1, dtype=np.int8)
+    with stoppable(stop, steps >= STOPPABLE_STEPS):
+        out = run(*args, stop)
+    if int(out[1]) == STATUS["interrupted"]:
+        raise KeyboardInterrupt
+    return out
+
+
+@contextlib.contextmanager
+def stoppable(stop: np.ndarray, wanted: bool = True):
+    """While inside, a signal of STOP_SIGNALS with a Python handler sets ``stop[0]``.
+
+    Python's C-level signal handler only notes the signal; the handler itself runs in the
+    main thread between bytecodes, which a compiled kernel never reaches. It also writes the
+    signal's number to the wakeup fd (signal.set_wakeup_fd), at once: a watcher thread
+    reading that fd sets the flag, which the kernel (compiled nogil, so that the watcher can
+    run) reads every few thousand steps. A wakeup fd set before is restored after, and gets
+    the bytes meanwhile. Only in the main thread (set_wakeup_fd's rule); elsewhere, or with
+    ``wanted`` false, nothing is done."""
+    if not wanted or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    read, write = socket.socketpair()
+    write.setblocking(False)
+    try:
+        previous = signal.set_wakeup_fd(write.fileno(), warn_on_full_buffer=False)
+    except ValueError:  # not the main interpreter
+        read.close()
+        write.close()
+        yield
+        return
+
+    def watch() -> None:
+        while True:
+            try:
+                data = read.recv(64)
+            except OSError:
+                return
+            if not data:
+                return
+            if any(code in STOP_SIGNALS for code in data):
+                stop[0] = 1
+            if previous != -1:
+                with contextlib.suppress(OSError):
+                    os.write(previous, data.replace(b"\0", b""))
+            if b"\0" in data:  # the closing byte
+                return
+
+    watcher = threading.Thread(target=watch, name="fcomp-stop", daemon=True)
+    watcher.start()
+    try:
+        yield
+    finally:
+        signal.set_wakeup_fd(previous)
+        with contextlib.suppress(OSError):
+            write.send(b"\0")
+        watcher.join(1.0)
+        read.close()
+        write.close()
+
+
 def simulate(params: SimParams | dict[str, Any] | None = None) -> SimResult:
     """Run one closed-loop simulation of Figure 1.
 
@@ -54,15 +136,14 @@ def simulate(params: SimParams | dict[str, Any] | None = None) -> SimResult:
     p = params if isinstance(params, SimParams) else make_params(params)
     kp = pack(p)
     log = np.empty((log_rows(kp), NLOG))
-    start = time.perf_counter()
-    n_events = None
     if kp.solver_method == METHOD["rk4_events"]:
-        from fcomp.events import simulate_events_kernel  # compiled on first use only
-
-        rows, status, t_fail, n_events = simulate_events_kernel(kp, initial_state(p), log)
-        n_events = int(n_events)
+        from fcomp.events import simulate_events_kernel as run  # compiled on first use only
     else:
-        rows, status, t_fail = kernel.simulate_kernel(kp, initial_state(p), log)
+        run = kernel.simulate_kernel
+    start = time.perf_counter()
+    out = _run_kernel(run, (kp, initial_state(p), log), kp.n_steps)
     wall = time.perf_counter() - start
+    rows, status, t_fail = out[:3]
+    n_events = int(out[3]) if len(out) > 3 else None
     data = {name: log[:rows, j].copy() for j, name in enumerate(LOG_COLUMNS)}
     return SimResult(p, data, STATUS_NAMES[int(status)], float(t_fail), wall, n_events=n_events)

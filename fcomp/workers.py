@@ -8,7 +8,7 @@ through fork and exec, so this covers their start-up), then ignore it, loky's th
 :func:`init_worker`, a local Dask cluster's through :func:`dask_setup` (a Dask preload). Loky workers would also outlive a driver killed by SIGKILL or a closed terminal
 and keep computing the runs queued for them, for minutes, as orphans: :func:`init_worker`
 asks Linux to kill the worker when its parent dies (``prctl(PR_SET_PDEATHSIG)``, delivered
-even while the compiled kernel holds the interpreter; strictly, Linux sends it when the
+even while the compiled kernel runs; strictly, Linux sends it when the
 thread that started the worker ends: loky starts workers from the thread that submits work
 or from its pool's management thread, both alive as long as the pool); elsewhere a thread
 polls the parent's pid between kernel calls.

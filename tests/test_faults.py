@@ -299,7 +299,6 @@ def test_sigint_during_a_run_keeps_outputs_whole(tmp_path):
     assert not series.exists() and not list(tmp_path.glob(".*tmp"))
 
 
-@pytest.mark.xfail(strict=False, reason="needs the chunked kernel")
 @pytest.mark.parametrize("command", ["run", "sweep"])
 def test_sigint_stops_a_long_run_within_two_seconds(tmp_path, command):
     cfg = _write(tmp_path, LONG)
@@ -491,3 +490,56 @@ def test_two_concurrent_sweeps_compute_each_run_once(tmp_path):
         assert sum(int(c) for c in counts) == 4, o
     df = metrics(out, "long")
     assert list(df["status"]) == ["ok"] * 4 and df["run_hash"].is_unique
+
+
+
+@pytest.mark.parametrize("method", ["rk4", "rk4_events"])
+def test_a_set_stop_flag_stops_the_kernel_at_once(method):
+    """The kernels' stop flag (fcomp.simulate.stoppable sets it on Ctrl-C): set before the
+    run, the kernel returns at its first step, status interrupted, nothing logged."""
+    import numpy as np
+
+    from fcomp import kernel
+    from fcomp.events import simulate_events_kernel
+    from fcomp.packing import NLOG, initial_state, log_rows, pack
+    from fcomp.params import make_params
+    from fcomp.registry import STATUS
+
+    p = make_params({"solver.method": method, "solver.step": 1e-3})
+    kp = pack(p)
+    run = simulate_events_kernel if method == "rk4_events" else kernel.simulate_kernel
+    out = run(kp, initial_state(p), np.empty((log_rows(kp), NLOG)), np.ones(1, dtype=np.int8))
+    assert (out[0], out[1], out[2]) == (0, STATUS["interrupted"], 0.0)
+
+
+@pytest.mark.parametrize("method, step", [("rk4", 1e-6), ("rk4_events", 1e-5)])
+def test_sigint_stops_simulate_in_this_process(method, step):
+    """Ctrl-C during a long simulate() call (4 s of LuGre at a tiny step: seconds of kernel)
+    raises KeyboardInterrupt within a fraction of a second; a wakeup fd set before (as an
+    event loop sets one) is restored and gets the signal's byte."""
+    import socket
+    import threading
+
+    from fcomp import simulate
+
+    r, w = socket.socketpair()
+    w.setblocking(False)
+    previous = signal.set_wakeup_fd(w.fileno())
+    params = {"friction.model": "lugre", "solver.method": method, "solver.step": step,
+              "solver.horizon": 4.0}
+    simulate({**params, "solver.horizon": 0.01})  # compiled or loaded before timing
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    start = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            simulate(params)
+        elapsed = time.perf_counter() - start
+        assert signal.set_wakeup_fd(w.fileno()) == w.fileno()  # ours is back
+        assert r.recv(16) == bytes([signal.SIGINT])
+    finally:
+        timer.cancel()
+        signal.set_wakeup_fd(previous)
+        r.close()
+        w.close()
+    assert elapsed < 1.5, elapsed
