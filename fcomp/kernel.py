@@ -151,19 +151,21 @@ def rk4_update(y, c, k1, k2, k3, k4):
 
 
 @njit(inline=True)
-def measure(buf, init, q_true, q_model, i, s, y, p, nx, nv):
+def measure(buf, q_true, q_model, i, s, y, p, nx, nv):
     """Delayed signals at one RK4 stage: (x_o, v_o) through the true delay with noise and
     quantization, eq. (18), and the Smith models' delayed copies through the assumed delay.
     q_true and q_model are fractional sample indices; the newest sample i sits in slot s.
     Before the first sample of the delay line it returns the initial value (Simulink's
-    Transport Delay outputs its initial value until t >= T_d)."""
+    Transport Delay outputs its initial value until t >= T_d), which the kernel keeps in
+    the row after the ring, buf[p.ring_size] (one array: each array an inlined function
+    takes costs a reference-count update per call)."""
     h = p.solver_step
     interp = p.measurement_interp
     size = p.ring_size
     if p.delay_steps > 0.0:
         if q_true <= 0.0:
-            x_o = init[B_X]
-            v_o = init[B_V]
+            x_o = buf[size, B_X]
+            v_o = buf[size, B_V]
         else:
             j0, j1, w = ring_slots(q_true, i, s, size)
             x_o = ring_value(buf, B_X, NBUF + B_X, j0, j1, w, h, interp)
@@ -173,8 +175,8 @@ def measure(buf, init, q_true, q_model, i, s, y, p, nx, nv):
         v_o = y[V]
     if p.assumed_delay_steps > 0.0:
         if q_model <= 0.0:
-            vmd = init[B_VMV]
-            xmd = init[B_XM2]
+            vmd = buf[size, B_VMV]
+            xmd = buf[size, B_XM2]
         else:
             j0, j1, w = ring_slots(q_model, i, s, size)
             vmd = ring_value(buf, B_VMV, NBUF + B_VMV, j0, j1, w, h, interp)
@@ -207,8 +209,12 @@ def simulate_kernel(p, y0, log, stop):
     dhm = p.assumed_delay_steps
     bound = p.solver_bound
     exp_bristle = p.solver_method == EXP_BRISTLE and p.friction_model == LUGRE
-    buf = np.zeros((size, 2 * NBUF))  # per slot: the DELAYED signals, then their derivatives
-    init = np.array([y0[X], y0[V], y0[VMV], y0[XM2]])
+    # per slot: the DELAYED signals, then their derivatives; then a row of initial values
+    buf = np.zeros((size + 1, 2 * NBUF))
+    buf[size, B_X] = y0[X]
+    buf[size, B_V] = y0[V]
+    buf[size, B_VMV] = y0[VMV]
+    buf[size, B_XM2] = y0[XM2]
     y = state_of(y0)
     noisy = p.measurement_noise_x > 0.0 or p.measurement_noise_v > 0.0
     if noisy:
@@ -241,7 +247,7 @@ def simulate_kernel(p, y0, log, stop):
         Fc = coulomb_level(t, p.friction_Fc, p.friction_fc_ramp, p.friction_fc_step,
                            p.friction_fc_step_time)
         # stage 1
-        x_o, v_o, vmd, xmd = measure(buf, init, i - dh, i - dhm, i, s, y, p, nx, nv)
+        x_o, v_o, vmd, xmd = measure(buf, i - dh, i - dhm, i, s, y, p, nx, nv)
         k1, sig = rhs(t, t, y, p, x_o, v_o, vmd, xmd, y[ZB])
         if p.projection:  # keep a_hat in [0, a_max] by moving z (anti-windup)
             z = projected_z(p, y[ZO], sig[4])
@@ -277,7 +283,7 @@ def simulate_kernel(p, y0, log, stop):
         zb = yt[ZB]
         if exp_bristle:  # z_d over [t, t + h/2] at the mean velocity of that interval
             zb = lugre_bristle_exact(p, y[ZB], k1[X], half, Fc)
-        x_o, v_o, vmd, xmd = measure(buf, init, i + 0.5 - dh, i + 0.5 - dhm, i, s, yt, p,
+        x_o, v_o, vmd, xmd = measure(buf, i + 0.5 - dh, i + 0.5 - dhm, i, s, yt, p,
                                      nx, nv)
         k2 = rhs(t + half, t, yt, p, x_o, v_o, vmd, xmd, zb)[0]
         # stage 3
@@ -286,7 +292,7 @@ def simulate_kernel(p, y0, log, stop):
         if exp_bristle:
             zb = lugre_bristle_exact(p, y[ZB], k2[X], half, Fc)
         if dh == 0.0 or dhm == 0.0:  # else: the same samples as stage 2, already read
-            x_o, v_o, vmd, xmd = measure(buf, init, i + 0.5 - dh, i + 0.5 - dhm, i, s, yt, p,
+            x_o, v_o, vmd, xmd = measure(buf, i + 0.5 - dh, i + 0.5 - dhm, i, s, yt, p,
                                          nx, nv)
         k3 = rhs(t + half, t, yt, p, x_o, v_o, vmd, xmd, zb)[0]
         # stage 4
@@ -294,7 +300,7 @@ def simulate_kernel(p, y0, log, stop):
         zb = yt[ZB]
         if exp_bristle:
             zb = lugre_bristle_exact(p, y[ZB], k3[X], h, Fc)
-        x_o, v_o, vmd, xmd = measure(buf, init, i + 1.0 - dh, i + 1.0 - dhm, i, s, yt, p,
+        x_o, v_o, vmd, xmd = measure(buf, i + 1.0 - dh, i + 1.0 - dhm, i, s, yt, p,
                                      nx, nv)
         k4 = rhs(t + h, t, yt, p, x_o, v_o, vmd, xmd, zb)[0]
         x_start = y[X]

@@ -215,3 +215,21 @@ def test_only_keys_may_be_parameters_that_are_not_axes(small_config):
     sub = select(exp, {"predictor.name": ["exact"]})
     assert {r.labels["case"] for r in sub.runs} == {"exact"}
     assert len({r.run_hash for r in sub.runs}) == 4
+
+
+@pytest.mark.slow
+def test_the_install_step_compiles_both_kernels(small_config, tmp_path):
+    """`python -m fcomp.warm` (make's install step) on an empty numba cache compiles the
+    rk4 and the rk4_events kernels, so that sweeps of either method compile nothing."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    warm = subprocess.run([sys.executable, "-m", "fcomp.warm"], capture_output=True, text=True,
+                          env=env, timeout=900)
+    assert warm.returncode == 0, warm.stderr
+    assert warm.stdout.startswith("fcomp: compiling the kernels once for this machine")
+    for method in ("rk4", "rk4_events"):
+        res = subprocess.run([sys.executable, "-m", "fcomp", "sweep", str(small_config), "--out",
+                              str(tmp_path / method), "--only", "case=no_friction", "--set",
+                              f"solver.method={method}"],
+                             capture_output=True, text=True, env=env, timeout=600)
+        assert res.returncode == 0, res.stderr
+        assert "compiling" not in res.stderr, method
