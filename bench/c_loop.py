@@ -31,7 +31,8 @@ the logs are bit-identical; every measure() call (three per step) increments and
 decrements the reference counts of the kernel's two arrays, buf and init, because they are
 passed into a function numba inlines at the IR level and its reference-count pruning keeps
 the pairs: twelve out-of-line atomic calls per step, each of which also clobbers every
-vector register. The rest of the gap to the specialised C is the branches on the model
+vector register. (Since then the initial values live in the ring's last row, so measure()
+takes one array: half of those calls.) The rest of the gap to the specialised C is the branches on the model
 choices, which the run-time C build pays as well.
 """
 
@@ -67,6 +68,8 @@ from fcomp.registry import (CONTROLLER, DELAY_INTERP, FRICTION, G_FUNCTION, METH
 
 SOURCE = ROOT / "bench" / "c_loop" / "loop.c"
 BUILD = ROOT / "build" / "c_loop"
+#: The kernel's stop flag, never set here (fcomp.simulate sets it on Ctrl-C).
+NO_STOP = np.zeros(1, dtype=np.int8)
 OUT = ROOT / "bench" / "results" / "c_loop.json"
 
 #: The Table 2 setting (configs/table2.toml's base) with the pade1 predictor, k = 5 and
@@ -279,7 +282,8 @@ def main() -> None:
         spec.check(cp)
         cases.append({"name": name, "overrides": overrides, "kp": kp, "y0": y0, "cp": cp,
                       "defines": defines, "runners": {
-                          "fcomp": lambda log, kp=kp, y0=y0: kernel.simulate_kernel(kp, y0, log),
+                          "fcomp": lambda log, kp=kp, y0=y0:
+                              kernel.simulate_kernel(kp, y0, log, NO_STOP),
                           "c_spec": lambda log, f=spec, cp=cp, y0=y0: f(cp, y0, log),
                           "c_runtime": lambda log, f=runtime, cp=cp, y0=y0: f(cp, y0, log)}})
 
