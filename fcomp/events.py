@@ -65,7 +65,7 @@ from fcomp.blocks.predictor import EXACT, NONE as NONE_PREDICTOR, predict_veloci
 from fcomp.blocks.reference import next_edge
 from fcomp.jit import njit
 from fcomp.kernel import (B_V, B_VMV, B_X, B_XM2, DIVERGED, INTERRUPTED, OK, STOP_MASK,
-                          controller, rk4_update, stage, state_of, with_bristle)
+                          controller, observed, rk4_update, stage, state_of, with_bristle)
 from fcomp.packing import NSTATE, V, VMV, W0, W1, W2, W3, WH, X, XM2, ZB, ZO
 from fcomp.registry import STATUS
 
@@ -173,14 +173,7 @@ def measure_at(t, y, p, ht, hv, hdr, hdl, first, last, cap, cur, init, nx, nv):
     else:
         vmd = y[VMV]
         xmd = y[XM2]
-    x_o += nx
-    v_o += nv
-    qx = p.measurement_quant_x
-    qv = p.measurement_quant_v
-    if qx > 0.0:
-        x_o = qx * math.floor(x_o / qx + 0.5)
-    if qv > 0.0:
-        v_o = qv * math.floor(v_o / qv + 0.5)
+    x_o, v_o = observed(p, x_o + nx, v_o + nv)
     return x_o, v_o, vmd, xmd, dv_o
 
 

@@ -184,15 +184,21 @@ def measure(buf, q_true, q_model, i, s, y, p, nx, nv):
     else:
         vmd = y[VMV]
         xmd = y[XM2]
-    x_o += nx
-    v_o += nv
+    x_o, v_o = observed(p, x_o + nx, v_o + nv)
+    return x_o, v_o, vmd, xmd
+
+
+@njit(inline=True)
+def observed(p, x_o, v_o):
+    """The measured (x_o, v_o) of eq. (18), noise already added, on the sensors'
+    quantization grids (measurement.quant_x, quant_v; none when 0), rounding to nearest."""
     qx = p.measurement_quant_x
     qv = p.measurement_quant_v
     if qx > 0.0:
         x_o = qx * math.floor(x_o / qx + 0.5)
     if qv > 0.0:
         v_o = qv * math.floor(v_o / qv + 0.5)
-    return x_o, v_o, vmd, xmd
+    return x_o, v_o
 
 
 @njit(nogil=True)
