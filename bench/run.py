@@ -263,7 +263,12 @@ def bench_compile_memory():
         # in the cache just filled: a stale default cache would make this run compile,
         # and compiling alone raises the peak by some 70 MB (see "cold" maxrss)
         mem = _sub(MEMORY_SNIPPET, {"NUMBA_CACHE_DIR": d})
-    return {"cold": cold, "cached": warm, "memory": mem}
+    with tempfile.TemporaryDirectory() as d:  # make's install step: both kernels at once
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "fcomp.warm"], capture_output=True, check=True,
+                       env={**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": d})
+        install = time.perf_counter() - t0
+    return {"cold": cold, "cached": warm, "memory": mem, "install_warm_s": install}
 
 
 # --- report -----------------------------------------------------------------------------
@@ -367,12 +372,51 @@ def render(res) -> str:
           f" peak at {mem['tracemalloc_peak'] / 1e6:.1f} MB (the log array and its column "
           f"copies; {mem['result_bytes'] / 1e6:.1f} MB as returned). Inside the kernel the "
           "only allocation is the delay ring buffer, 64 bytes per step of delay (0.6 MB "
-          "here).", ""]
+          "here)."]
+    if "install_warm_s" in cm:
+        L += [f"- make's install step (`python -m fcomp.warm`, empty cache) compiles the rk4 "
+              f"and the rk4_events kernels in two processes at once: {cm['install_warm_s']:.0f} "
+              "s of wall time; every command after it loads them from the cache. The cold "
+              "first call is still far above 10x the cached one: numba's typing and lowering "
+              "of the IR-inlined blocks take most of it (LLVM about a sixth), and the ways to "
+              "cut it that were tried (no IR inlining of rhs: compile 36 % shorter, kernel "
+              "20-28 % slower) cost more speed than the target allows."]
+    L.append("")
+    L += c_loop_section()
     L += convergence_sections()
     L += step_halving_section()
     L += sweep_sections()
     L += ["## Notes", "", textwrap.dedent(NOTES).strip(), ""]
     return "\n".join(L)
+
+
+def c_loop_section() -> list[str]:
+    """fcomp's kernel against the same loop in C, from bench/c_loop.py's JSON."""
+    path = ROOT / "bench" / "results" / "c_loop.json"
+    if not path.exists():
+        return []
+    d = json.loads(path.read_text())
+    L = ["### The kernel against a hand-written C loop", "",
+         f"From `python bench/c_loop.py` (bench/results/c_loop.json, {d['date']}, medians of "
+         f"{d['reps']} interleaved repetitions of {d['steps']:,} plain-RK4 steps, thread CPU "
+         f"time; gcc {' '.join(d['gcc_flags'][:4])}). *C specialised* has the configuration's "
+         "model choices as preprocessor constants; *C run-time* branches on them as fcomp "
+         "does. The logs of all three are compared bit for bit.", "",
+         "| configuration | fcomp ns/step | C specialised | C run-time | fcomp / C specialised "
+         "| fcomp / C run-time | logs identical |", "|---|---|---|---|---|---|---|"]
+    for c in d["configurations"]:
+        m = c["median_ns_per_step"]
+        same = all(v.get("identical", False) for v in c.get("logs", {}).values()) \
+            if isinstance(c.get("logs"), dict) else c.get("logs_identical", "")
+        L.append(f"| {c['configuration']} | {m['fcomp']:.0f} | {m['c_spec']:.0f} | "
+                 f"{m['c_runtime']:.0f} | {c['fcomp_over_c_spec']:.2f} | "
+                 f"{c['fcomp_over_c_runtime']:.2f} | {'yes' if same is True else same} |")
+    L += ["", "The remaining factor over the specialised loop is the branches on the model "
+          "choices (the run-time C loop pays most of it too) and one array passed into the "
+          "IR-inlined measure() three times a step, whose reference-count updates numba's "
+          "pruning keeps. The event-located kernel has no C counterpart; its cost is in the "
+          "step-halving table of section 5.", ""]
+    return L
 
 
 def step_halving_section() -> list[str]:
@@ -539,6 +583,14 @@ NOTES = """
   (compiles in a third of the time but runs 20 % slower); compiling one kernel per
   configuration with the model codes as constants (about 12 % faster, but a cold compile
   for every combination of friction model, predictor and observer function).
+- Two changes of 2026-12-16, each timed with bench/kernel_ab.py against the kernel just
+  before it (9 alternating pairs of fresh processes, logs bit-identical): the stop flag
+  that Ctrl-C sets, read every 4096 steps, 0.89x (Coulomb) and 0.91x (LuGre) of the time
+  per step, i.e. no cost above the noise; the delay line's initial values in the ring's
+  last row, so that measure() takes one array instead of two (each array an IR-inlined
+  function takes costs a pair of atomic reference-count calls per call, which numba's
+  pruning keeps), 0.83x and 0.90x. Reading the ring's four numbers in measure() and
+  passing numbers to the interpolation instead of the array gave 1.01x / 1.10x (not kept).
 - The same source runs with NUMBA_DISABLE_JIT=1 (pure Python, some 50 us per step) and
   gives the same numbers.
 - rk4_lugre_exp: the first sketch held v at each stage's end-point velocity and at
