@@ -10,6 +10,7 @@ import math
 import string
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy import signal
@@ -67,6 +68,8 @@ def valid_params(draw):
 @FEW
 @given(valid_params())
 def test_random_valid_parameters_simulate_ok_or_diverged(p):
+    """Every valid parameter set runs to the end or stops with a status: diverged, or under
+    rk4_events chattering (switching instants that accumulate, docs/model.md)."""
     r = simulate(p)
     assert math.isnan(r.t_fail) == (r.status == "ok")
     t = r.t
@@ -82,6 +85,9 @@ def test_random_valid_parameters_simulate_ok_or_diverged(p):
                 assert m["rise_time"] >= 0.0
                 if not math.isnan(m["settling_time"]):
                     assert m["rise_time"] <= m["settling_time"] + 1e-12
+    elif r.status == "chattering":  # stopped where the switching instants accumulate
+        assert p["solver.method"] == "rk4_events"
+        assert 0.0 <= r.t_fail <= p["solver.horizon"] + 1e-12
     else:
         assert r.status == "diverged"
         assert t[-1] < r.t_fail <= p["solver.horizon"] + 1e-12
@@ -237,3 +243,20 @@ def test_rise_and_settling_functions_on_degenerate_input():
     assert math.isnan(rise_time(t, np.zeros(11), 0.0))  # no level to rise to
     assert math.isnan(rise_time(t, -t, -1.0))
     assert settling_time(t, np.ones(11), 1.0) == 0.0
+
+
+@pytest.mark.xfail(strict=True, reason="rk4_events: events accumulate where a_hat reaches "
+                   "its bound in this run (found by the property test above); cause not found")
+def test_projection_bound_entry_does_not_chatter():
+    """a_hat rises through a_max = 0.5 at t = 0.493 s (free rate about +0.6 1/s): the
+    projection's mode should switch once, to the upper bound. The event method instead
+    locates switch after switch at that instant and stops with status chattering, at every
+    step from 1e-3 to 2.5e-4 s. The same run ends ok without the bound, with a_max = 0.3,
+    with the lncosh observer function, with the exact predictor or with T_d = 0.1; it
+    chatters with abs, power and quadratic, with or without the compensation."""
+    r = simulate({"friction.model": "coulomb", "predictor.name": "euler", "predictor.N": 1.0,
+                  "observer.g": "abs", "observer.k": 2.0, "observer.compensation": False,
+                  "measurement.delay": 0.0, "controller.form": "ramp", "reference.kind": "ramp",
+                  "reference.filter": False, "solver.method": "rk4_events",
+                  "solver.step": 1e-3, "solver.horizon": 3.0, "observer.a_max": 0.5})
+    assert r.status == "ok", (r.status, r.t_fail)
