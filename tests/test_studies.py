@@ -79,6 +79,17 @@ CASES = [
      "to 0.3 for every predictor (0.29-0.44 to 0.51-0.97; docs/studies.md, section 4)"),
     ("printed", "table3", "stable", ("delay",), "the margin at k = 1 rises from T_d = 0.2 "
      "to 0.3 for every predictor (0.44-0.67 to 0.66-1.3; docs/studies.md, section 4)"),
+    # with the projection the margins are where the event-located method stops because the
+    # compensation's switches accumulate (status chattering), high in N and not ordered
+    ("projection", "table2", "stable", ("k", "delay"), "with the projection the margin is "
+     "where the compensation's switches accumulate (N 379-991 in 11 cells, >= 1000 in the "
+     "others) and is higher at the larger gain or delay in 5 of 17 pairs (Euler's from "
+     "T_d = 0.1 to 0.2, Heun's and the 2nd-order Pade inverse at T_d = 0.2; "
+     "docs/studies.md, section 4)"),
+    ("projection", "table3", "stable", ("k", "delay"), "with the projection the margin is "
+     "where the compensation's switches accumulate (N 730-939 in 5 cells, >= 1000 in the "
+     "others) and is higher at the larger gain or delay in 3 of 10 pairs (Heun's and the "
+     "2nd-order Pade inverse at T_d = 0.2; docs/studies.md, section 4)"),
 ]
 
 
@@ -93,6 +104,10 @@ def test_larger_gain_or_delay_needs_no_larger_filter_N(variant, table, objective
     assert not violations, "\n".join(violations)
 
 
+@pytest.mark.xfail(strict=True, reason="under rk4_events the compensation's switches "
+                   "accumulate (status chattering) above N = 379-991 in 11 cells of Table 2 "
+                   "and 730-939 in 5 cells of Table 3; no run diverges (docs/studies.md, "
+                   "section 4)")
 def test_with_the_projection_every_N_up_to_1000_is_stable():
     """The projection bounds the estimate: no predictor cell of either table diverges or
     fails to settle for N in [0.1, 1000], so the margins there say nothing about the claim
@@ -100,3 +115,13 @@ def test_with_the_projection_every_N_up_to_1000_is_stable():
     for table in ("table2", "table3"):
         df = _study("projection", table, "stable")
         assert (df["value"] == 1000.0).all() and df["upper"].isna().all()
+
+
+def test_with_the_projection_the_margin_is_far_above_the_papers_N():
+    """With the projection the margin in N (the top of the highest stable interval) lies
+    above 300 in every predictor cell of both tables, three times the paper's N = 100 and
+    more above its footnotes (docs/studies.md, section 4)."""
+    for table in ("table2", "table3"):
+        df = _study("projection", table, "stable")
+        assert (df["objective"] == 1.0).all()
+        assert (df["value"] > 300.0).all(), df.loc[df["value"] <= 300.0, "value"].tolist()
