@@ -1,5 +1,5 @@
 """Robustness of Table 3's compensators at T_d = 0.2 s to the plant's friction and delay
-(configs/studies/robust_table3.toml; docs/studies.md, section 4).
+(configs/studies/robust_table3.toml; docs/studies.md, section 5).
 
 Runs the sampled sweep (200 draws of Fc, Fs, sigma0 and the true delay per row; the model
 keeps the nominal delay and bound) and the same config at the nominal plant (the sampled
