@@ -10,8 +10,8 @@ Three sweeps, repetitions interleaved so that all see the same machine load:
   step bench/convergence.py found good for every configuration that settles.
 Two overheads are reported:
 - per run: in this process, one run after the other, the time of runner.run_one plus
-  store.write_run (parameters, simulate, metrics, the row, its Parquet file) over the
-  kernel's own time (simulate()'s wall_time), minus one;
+  store.write_response and write_run (parameters, simulate, metrics, the row, its two
+  Parquet files) over the kernel's own time (simulate()'s wall_time), minus one;
 - per sweep on 2 workers: the sweep's wall time times 2 over the sum of the runs' run_one
   times, minus one (dispatch, the last runs' load imbalance, merging the tables).
 The metrics of 1 and 2 workers are compared bit for bit. Writes bench/results/sweep_speed.json.
@@ -66,7 +66,9 @@ def per_run_overhead(exp) -> float:
         for run in exp.runs:
             kernel += simulate(run.params).wall_time
             t0 = time.perf_counter()
-            row, _ = run_one(run)
+            row, response, _ = run_one(run)
+            if response is not None:  # as a sweep keeps it (fcomp.runner._Work.persist)
+                store.write_response(Path(out), row["run_hash"], response)
             store.write_run(Path(out), row)
             total += time.perf_counter() - t0
     return 100 * (total / kernel - 1)
