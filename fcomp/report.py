@@ -211,8 +211,7 @@ def grid(long: pd.DataFrame, metric: str, marks: dict[float, str],
 def _legend(long: pd.DataFrame, marks: dict[float, str]) -> str:
     parts = []
     if long["paper"].notna().any():
-        tol = ", ".join(f"{v:g}" + (" s" if k.endswith("_time") else "")
-                        for k, v in TOLERANCE.items())
+        tol = tolerance_text(TOLERANCE, ", ")
         parts.append(f"cells: ours (paper difference); {WITHIN} within tolerance "
                      f"(rise, settling, steady state: {tol})")
     used = {m for n, m in marks.items() if n in set(long["N"].dropna().astype(float))}

@@ -80,10 +80,10 @@ def exceeds(metric: str, diff: float) -> bool:
     return not math.isnan(diff) and abs(diff) > STEP_TOLERANCE.get(metric, 0.0)
 
 
-def tolerance_text() -> str:
-    """'0.01 s / 0.01 s / 0.001' in the order of STEP_TOLERANCE."""
-    return " / ".join(f"{v:g}" + (" s" if k.endswith("_time") else "")
-                      for k, v in STEP_TOLERANCE.items())
+def tolerance_text(tolerance: Mapping[str, float] = STEP_TOLERANCE, sep: str = " / ") -> str:
+    """'0.01 s / 0.01 s / 0.001': a tolerance per metric, in its order, times in seconds."""
+    return sep.join(f"{v:g}" + (" s" if k.endswith("_time") else "")
+                    for k, v in tolerance.items())
 
 
 __all__ = ["STEP_TOLERANCE", "SUFFIX", "CHECK_HASH", "halved", "step_diff", "with_step_diffs", "exceeds",
