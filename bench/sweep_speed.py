@@ -1,19 +1,25 @@
-"""Sweep speed (issues 3 and 5): the paper tables' sweeps on 1 and 2 workers, and `fcomp report`.
+"""Sweep speed (issues 3, 5 and 15): the paper tables' sweeps on 1 and 2 workers, the cost of a
+run outside the kernel, and `fcomp report`.
 
     python bench/sweep_speed.py [--repeat 3]
 
 Three sweeps, repetitions interleaved so that all see the same machine load:
-- table2: configs/table2.toml as committed (Coulomb, RK4 h = 1e-4);
-- table3: configs/table3.toml as committed (LuGre, RK4 h = 2.5e-5, the paper's method at the
-  step the convergence study requires);
-- table3_exp: the same config with solver.method = "rk4_lugre_exp" at h = 5e-4, the largest
-  step bench/convergence.py found good for every configuration that settles.
-Two overheads are reported:
-- per run: in this process, one run after the other, the time of runner.run_one plus
-  store.write_response and write_run (parameters, simulate, metrics, the row, its two
-  Parquet files) over the kernel's own time (simulate()'s wall_time), minus one;
+- table2: configs/table2.toml as committed (Coulomb, rk4_events at h = 1e-3);
+- table3: configs/table3.toml as committed (LuGre, rk4_events at h = 2.5e-4);
+- table3_exp: configs/table3.toml with solver.method = "rk4_lugre_exp" at h = 5e-4.
+The sweeps run in this process (sweep(), as the CLI calls it); loky keeps its two workers
+between sweeps, so the medians are of sweeps whose workers are up. The start of the workers
+themselves, and a sweep as a new process meets it, are bench/sweep_backend.py's.
+Overheads:
+- per run: in this process, one run after the other, the time of runner.run_one plus the
+  response and row files (parameters, simulate, metrics, the row, its two Parquet files)
+  over the kernel's own time (simulate()'s wall_time), minus one; and that time broken
+  down on Table 2 (ms per run): the kernel, the rest of simulate(), the metrics, the
+  response file, the row file;
 - per sweep on 2 workers: the sweep's wall time times 2 over the sum of the runs' run_one
   times, minus one (dispatch, the last runs' load imbalance, merging the tables).
+- the response file in the format fcomp writes against the one it wrote before (zstd with
+  dictionaries and statistics), on a Table 2 response: time and size.
 The metrics of 1 and 2 workers are compared bit for bit. Writes bench/results/sweep_speed.json.
 """
 
@@ -74,6 +80,74 @@ def per_run_overhead(exp) -> float:
     return 100 * (total / kernel - 1)
 
 
+def per_run_parts(exp) -> dict[str, float]:
+    """Median ms per run of each part of a run's cost, one run after the other."""
+
+
+    from fcomp import store
+    from fcomp.metrics import RESPONSE_COLUMNS, result_metrics
+    from fcomp.simulate import simulate
+    from fcomp.task import make_row
+
+    parts: dict[str, list[float]] = {k: [] for k in
+                                     ("kernel", "simulate_rest", "metrics", "response", "row")}
+    with tempfile.TemporaryDirectory() as out:
+        for run in exp.runs:
+            t0 = time.perf_counter()
+            result = simulate(run.params)
+            t1 = time.perf_counter()
+            metrics = result_metrics(result, run.metrics)
+            row = make_row(run, metrics, result.status, "", result.t_fail, 0.0)
+            t2 = time.perf_counter()
+            store.write_response(Path(out), run.run_hash,
+                                 {k: result.data[k] for k in RESPONSE_COLUMNS})
+            t3 = time.perf_counter()
+            store.write_run(Path(out), row)
+            t4 = time.perf_counter()
+            for k, v in zip(parts, (result.wall_time, t1 - t0 - result.wall_time, t2 - t1,
+                                    t3 - t2, t4 - t3)):
+                parts[k].append(1e3 * v)
+    return {k: statistics.median(v) for k, v in parts.items()}
+
+
+def response_formats(exp, reps: int = 30) -> dict[str, dict[str, float]]:
+    """Time (median ms) and size (kB) of one Table 2 response file, as fcomp writes it and
+    in the format it wrote before (zstd, with dictionaries and statistics)."""
+
+
+    import numpy as np
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from fcomp import store
+    from fcomp.metrics import RESPONSE_COLUMNS
+    from fcomp.simulate import simulate
+
+    result = simulate(exp.runs[0].params)
+    response = {k: result.data[k] for k in RESPONSE_COLUMNS}
+    out = {}
+    with tempfile.TemporaryDirectory() as d:
+        def now(i):
+            store.write_response(Path(d), f"now{i}", response)
+            return store.response_dir(Path(d)) / f"now{i}.parquet"
+
+        def before(i):
+            path = Path(d) / f"before{i}.parquet"
+            table = pa.table({k: np.asarray(v, dtype=float) for k, v in response.items()})
+            with open(path, "wb") as fh:
+                pq.write_table(table, fh, compression="zstd")
+            return path
+
+        for name, write in (("now", now), ("before", before)):
+            times = []
+            for i in range(reps):
+                t0 = time.perf_counter()
+                path = write(i)
+                times.append(time.perf_counter() - t0)
+            out[name] = {"ms": 1e3 * statistics.median(times), "kB": path.stat().st_size / 1e3}
+    return out
+
+
 def report_time(results: Path) -> float:
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "fcomp.cli", "report", str(results)], check=True,
@@ -84,7 +158,8 @@ def report_time(results: Path) -> float:
 def markdown(d: dict) -> str:
     """Section 6 of docs/performance.md from bench/results/sweep_speed.json."""
     sw = d["sweeps"]
-    label = {"table2": "table2 (Coulomb, RK4 1e-4)", "table3": "table3 (LuGre, RK4 2.5e-5)",
+    label = {"table2": "table2 (Coulomb, rk4_events 1e-3)",
+             "table3": "table3 (LuGre, rk4_events 2.5e-4)",
              "table3_exp": "table3_exp (LuGre, rk4_lugre_exp 5e-4)"}
     L = ["| sweep | runs | 1 worker [s] | 2 workers [s] | speed-up | overhead on 2 workers "
          "| per-run overhead | metrics 1 = 2 workers |", "|---|---|---|---|---|---|---|---|"]
@@ -98,6 +173,14 @@ def markdown(d: dict) -> str:
           f"workers (target < 30 s), {t3['median_1'] / t3['median_2']:.2f}x less than on 1 "
           f"(target >= 1.8x); with the exponential bristle step {t3e['median_2']:.2f} s, "
           f"{d['table3_exp_speedup_2_workers']:.1f}x faster (target >= 5x)."]
+    if "per_run_ms_table2" in d:
+        p, f = d["per_run_ms_table2"], d["response_file"]
+        L.append(f"- A Table 2 run, median ms: kernel {p['kernel']:.1f}, the rest of "
+                 f"simulate() {p['simulate_rest']:.1f}, metrics {p['metrics']:.1f}, response "
+                 f"file {p['response']:.1f}, row file {p['row']:.1f}. The response file as "
+                 f"written now takes {f['now']['ms']:.1f} ms and {f['now']['kB']:.0f} kB, in "
+                 f"the former format (zstd with dictionaries) {f['before']['ms']:.1f} ms and "
+                 f"{f['before']['kB']:.0f} kB.")
     if "report_s" in d:
         L.append(f"- `fcomp report results` (both paper tables, in a new process, imports "
                  f"included): median {statistics.median(d['report_s']):.2f} s (target < 2 s).")
@@ -128,7 +211,9 @@ def main() -> None:
                 busy[name, jobs].append(k)
             same = frames[1].equals(frames[2])
             identical[name] = identical.get(name, True) and same
-    out = {"repeat": args.repeat, "sweeps": {}}
+    out = {"repeat": args.repeat, "sweeps": {},
+           "per_run_ms_table2": per_run_parts(exps["table2"]),
+           "response_file": response_formats(exps["table2"])}
     print(f"median of {args.repeat} interleaved repetitions")
     print("| sweep | runs | 1 worker [s] | 2 workers [s] | speed-up | overhead on 2 workers "
           "| per-run overhead | metrics 1 = 2 workers |")

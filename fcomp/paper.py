@@ -7,8 +7,10 @@ from __future__ import annotations
 
 from functools import lru_cache
 from importlib import resources
+from typing import TYPE_CHECKING
 
-import pandas as pd
+if TYPE_CHECKING:  # pandas loads when a table is read: a worker needs only the constants
+    import pandas as pd
 
 #: The row labels the paper prints, by case name.
 CASE_LABELS = {
@@ -40,6 +42,8 @@ TOLERANCE = {"rise_time": 0.05, "settling_time": 0.05, "steady_state": 0.01}
 @lru_cache(maxsize=None)
 def published(table: int) -> pd.DataFrame:
     """The published values of Table 2 or 3 (k is NaN for the rows without an observer)."""
+    import pandas as pd
+
     with resources.files("fcomp.data").joinpath(f"table{table}.csv").open() as fh:
         df = pd.read_csv(fh)
     df["N"] = df["N"].fillna(100.0)

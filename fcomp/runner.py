@@ -23,25 +23,24 @@ from __future__ import annotations
 import contextlib
 import math
 import time
-import traceback
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import pandas as pd
 
-from fcomp import __version__, outdir, robust, store
+from fcomp import outdir, robust, store
 from fcomp.backends import _backend, check_backend, choose_backend, effective_jobs
 from fcomp.config import Experiment, Run
 from fcomp.errors import ParameterError
-from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, response_metrics, result_metrics
-from fcomp.params import flatten, metrics_hash
+from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, response_metrics
+from fcomp.params import metrics_hash
 from fcomp.provenance import provenance
 from fcomp.registry import BACKENDS
-from fcomp.relevance import acting
 from fcomp.simulate import simulate
 from fcomp.stepcheck import halved, with_step_diffs
 from fcomp.table import CASE, SAMPLE, paper_layout
+from fcomp.task import make_row, measured_row, run_one
 from fcomp.workers import WorkerDied, children_ignore_ctrl_c, run_alone
 
 
@@ -99,67 +98,9 @@ def plan(runs: Sequence[Run], target: Path, force: bool = False,
     return Plan(tuple(todo), tuple(stale), tuple(done))
 
 
-def measured_row(run: Run, metrics: dict[str, float]) -> dict[str, Any]:
-    """The labels, parameters, metric conventions and metrics of a run's row."""
-    row: dict[str, Any] = {CASE: run.labels.get(CASE)}
-    flat = acting(run.params)  # parameters that do not act on the run are None
-    if flat["predictor.coeffs"] is not None:
-        flat["predictor.coeffs"] = [float(c) for c in flat["predictor.coeffs"]]
-    row.update(flat)
-    row.update(flatten(run.metrics))
-    row.update(metrics)
-    row["metrics_hash"] = metrics_hash(run.metrics)
-    return row
-
-
-def run_one(run: Run, timeseries: bool = False):
-    """Simulate one run (executed in a worker): returns (its metrics row, the response its
-    metrics need or None, its whole time series when ``timeseries``, else None)."""
-    start = time.perf_counter()
-    series = response = None
-    n_events = math.nan
-    try:
-        result = simulate(run.params)
-        if result.n_events is not None:
-            n_events = float(result.n_events)
-        metrics = result_metrics(result, run.metrics)
-        status, message, t_fail = result.status, "", result.t_fail
-        if status == "diverged":
-            message = f"state left the bound or became non-finite at t = {t_fail:.6g} s"
-        elif status == "chattering":
-            from fcomp.events import MAX_EVENTS_PER_STEP
-
-            message = (f"switching instants accumulate at t = {t_fail:.6g} s (more than "
-                       f"{MAX_EVENTS_PER_STEP} in one step); the run was stopped")
-        else:
-            response = {k: result.data[k] for k in RESPONSE_COLUMNS}
-        if timeseries:
-            series = dict(result.data)
-    except Exception as exc:  # a bug in one run must not kill the sweep
-        metrics, status, t_fail = empty_metrics(), "error", math.nan
-        message = "".join(traceback.format_exception_only(type(exc), exc)).strip()
-    row = _row(run, metrics, status, message, t_fail, time.perf_counter() - start, n_events)
-    return row, response, series
-
-
-def _row(run: Run, metrics: dict[str, float], status: str, message: str, t_fail: float,
-         wall_time: float, n_events: float = math.nan) -> dict[str, Any]:
-    row = measured_row(run, metrics)
-    row.update(
-        status=status,
-        message=message,
-        t_fail=t_fail,
-        n_events=n_events,  # switching instants located (rk4_events only), a float
-        wall_time=wall_time,
-        run_hash=run.run_hash,
-        fcomp_version=__version__,
-    )
-    return row
-
-
 def run_schema(run: Run):
     """The schema of ``run``'s file in runs/ (fcomp.store.run_schema of its row)."""
-    return store.run_schema(_row(run, empty_metrics(), "ok", "", math.nan, math.nan))
+    return store.run_schema(make_row(run, empty_metrics(), "ok", "", math.nan, math.nan))
 
 
 def remeasure(run: Run, target: Path) -> bool:
@@ -328,7 +269,7 @@ def _compute(todo: list[Run], work: _Work, jobs: int, backend: str,
             try:
                 row, response, series = run_alone(run_one, r, work.timeseries)
             except WorkerDied as exc:
-                row, response, series = _row(
+                row, response, series = make_row(
                     r, empty_metrics(), "error",
                     f"its worker process died twice ({exc}), as when the system kills a "
                     "process that uses too much memory; not retried again",

@@ -17,12 +17,12 @@ import dataclasses
 import math
 from typing import TYPE_CHECKING, Any, Mapping
 
-import pandas as pd
-
 from fcomp.params import flatten, make_params, run_hash
 from fcomp.registry import METRIC_NAMES
 
 if TYPE_CHECKING:  # fcomp.config imports fcomp.table, which reads the differences
+    import pandas as pd
+
     from fcomp.config import Run
 
 #: Largest change at half the step under which a metric counts as converged.

@@ -5,7 +5,7 @@ Layout of ``OUT/<config name>/``:
 - ``runs/<hash>.parquet``: one row per finished run, written to a temporary name and renamed,
   so a reader never sees half a file; a crash loses at most the runs still in flight.
 - ``responses/<hash>.parquet``: what the metrics need of each run that ended ok (x, x_o,
-  r and e on the log grid, zstd-compressed; fcomp.metrics.RESPONSE_COLUMNS), so that a
+  r and e on the log grid, LZ4-compressed; fcomp.metrics.RESPONSE_COLUMNS), so that a
   change of the metric conventions re-measures runs instead of simulating them again.
 - ``metrics.parquet``: every run of the config, one typed column per parameter, label and
   metric; its schema metadata holds the config's TOML text.
@@ -108,15 +108,16 @@ def run_schema(row: dict[str, Any]) -> pa.Schema:
     """The schema :func:`write_run` gives ``row`` (a run's row, or a template of it with
     values of the same types): what a run file of that run must have. The schema depends
     only on the names and Python types of the values; it is built once per such signature
-    (2 ms each, seconds for a thousand runs otherwise)."""
-    key = tuple((k, type(v)) for k, v in row.items())
-    schema = _SCHEMAS.get(key)
-    if schema is None:
-        schema = _SCHEMAS[key] = _run_table(row).schema
-    return schema
+    (3 ms each, seconds for a thousand runs otherwise)."""
+    schema = _SCHEMAS.get(_signature(row))
+    return _run_table(row).schema if schema is None else schema
 
 
 _SCHEMAS: dict[tuple, pa.Schema] = {}
+
+
+def _signature(row: dict[str, Any]) -> tuple:
+    return tuple((k, type(v)) for k, v in row.items())
 
 
 def _schema_problem(found: pa.Schema, expected: pa.Schema) -> str | None:
@@ -218,8 +219,13 @@ def atomic_file(path: Path) -> Iterator[BinaryIO]:
 
 
 def _atomic_write(table: pa.Table, path: Path, **options: Any) -> None:
+    """``table`` as the Parquet file ``path`` (:func:`atomic_file`), encoded in memory and
+    written in one call: through a Python file object Arrow makes one call per piece, which
+    doubles the cost of a small file."""
+    buffer = pa.BufferOutputStream()
+    pq.write_table(table, buffer, **options)
     with atomic_file(path) as fh:
-        pq.write_table(table, fh, **options)
+        fh.write(buffer.getvalue())
 
 
 #: Columns that may hold only missing values in one file but are text when present: labels,
@@ -259,14 +265,25 @@ def _to_table(df: pd.DataFrame, meta: dict[str, Any] | None = None) -> pa.Table:
 def write_run(out: Path, row: dict[str, Any]) -> None:
     """Persist one finished run as ``runs/<hash>.parquet``.
 
-    Built with ``from_pylist`` rather than through pandas: a quarter of the cost (1 ms instead
-    of 5 ms, a few per cent of a short Coulomb run) and the same schema."""
-    _atomic_write(_run_table(row), run_dir(out) / f"{row['run_hash']}.parquet")
+    One row of some 70 columns: uncompressed and without column statistics, which cost more
+    than they save on a file of one value per column."""
+    _atomic_write(_run_table(row), run_dir(out) / f"{row['run_hash']}.parquet",
+                  compression="none", write_statistics=False)
 
 
 def _run_table(row: dict[str, Any]) -> pa.Table:
-    table = pa.Table.from_pylist([_missing_to_null(row)])
-    return table.cast(pa.schema([f.with_type(_column_type(f)) for f in table.schema]))
+    """``row`` as a one-row table of its stored types (:func:`_column_type`). The schema
+    depends only on the names and Python types of the values: inferred once per such
+    signature (3 ms), then given to ``from_pylist`` (under 1 ms)."""
+    values = _missing_to_null(row)
+    key = _signature(row)
+    schema = _SCHEMAS.get(key)
+    if schema is not None:
+        return pa.Table.from_pylist([values], schema=schema)
+    table = pa.Table.from_pylist([values])
+    table = table.cast(pa.schema([f.with_type(_column_type(f)) for f in table.schema]))
+    _SCHEMAS[key] = table.schema
+    return table
 
 
 def read_run(out: Path, run_hash: str, schema: pa.Schema | None = None) -> dict[str, Any] | None:
@@ -277,10 +294,15 @@ def read_run(out: Path, run_hash: str, schema: pa.Schema | None = None) -> dict[
 
 
 def write_response(out: Path, run_hash: str, response: dict[str, Any]) -> None:
-    """The columns of a run's log that its metrics need, as ``responses/<hash>.parquet``
-    (zstd; about 0.4 MB for 40 s at a 1 ms log)."""
+    """The columns of a run's log that its metrics need, as ``responses/<hash>.parquet``:
+    about 0.1 MB for 40 s at a 1 ms log. The floats are stored byte-stream-split (each
+    byte of the doubles in a stream of its own, which a smooth signal makes compressible)
+    and LZ4-compressed, without dictionaries or statistics: a third of the time and of the
+    size of zstd with dictionaries, the format before (bench/sweep_speed.py)."""
     table = pa.table({k: np.asarray(v, dtype=float) for k, v in response.items()})
-    _atomic_write(table, response_dir(out) / f"{run_hash}.parquet", compression="zstd")
+    _atomic_write(table, response_dir(out) / f"{run_hash}.parquet", compression="lz4",
+                  use_dictionary=False, write_statistics=False,
+                  column_encoding="BYTE_STREAM_SPLIT")
 
 
 def read_response(out: Path, run_hash: str) -> dict[str, np.ndarray] | None:

@@ -11,14 +11,16 @@ the wide form stored as table.parquet. Formatting is fcomp.report's.
 from __future__ import annotations
 
 import math
-from typing import Any, Iterable
+from typing import TYPE_CHECKING, Any, Iterable
 
-import pandas as pd
 from pydantic import BaseModel, ConfigDict
 
 from fcomp.errors import ParameterError
 from fcomp.paper import CASE_LABELS, TOLERANCE
 from fcomp.stepcheck import SUFFIX as STEP_SUFFIX
+
+if TYPE_CHECKING:  # pandas loads when a table is built: a worker unpickling a Run needs none
+    import pandas as pd
 
 #: The name of the sweep axis that picks a case preset ([cases.NAME] of a config).
 CASE = "case"
@@ -119,6 +121,8 @@ def cells(df: pd.DataFrame, layout: TableLayout, pub: pd.DataFrame | None = None
     value, the difference, whether it is within tolerance and the paper's footnote marker;
     ``N`` is the run's predictor.N (None where the predictor does not act).
     Table rows appear in the order of their first run (config order)."""
+    import pandas as pd
+
     out = []
     for _, run in df.iterrows():
         key = _row_key(run, layout)
@@ -149,7 +153,7 @@ def wide(long: pd.DataFrame, layout: TableLayout, with_paper: bool) -> pd.DataFr
     """Wide form: a row per table row, a column ``metric@value`` per metric and column
     value (with ``:paper`` and ``:diff`` beside each when ``with_paper``)."""
     if long.empty:
-        return pd.DataFrame()
+        return long.iloc[:0, :0]
     long = long.assign(cell=long["metric"] + "@" + long["column"].map(lambda v: f"{v:g}"))
     rows = list(dict.fromkeys(long["row"]))
     cols = []

@@ -159,18 +159,18 @@ def test_report_and_check_against_the_paper(small_config, tmp_path):
 def test_error_runs_are_not_redone_by_a_timeseries_rerun(small_config, tmp_path, monkeypatch):
     """A run that fails with an error has no time series; a rerun with --timeseries redoes
     the runs whose series are missing, but not that one (it would fail again)."""
-    import fcomp.runner as runner
+    import fcomp.task as task  # what a worker runs: simulate, measure, the row
 
     exp = config.load(small_config)
     bad = exp.runs[3].params
-    real = runner.simulate
+    real = task.simulate
 
     def simulate(params):
         if params == bad:
             raise RuntimeError("injected")
         return real(params)
 
-    monkeypatch.setattr(runner, "simulate", simulate)
+    monkeypatch.setattr(task, "simulate", simulate)
     out = tmp_path / "out"
     first = sweep(exp, out, backend="sequential")
     assert first.ran == 10 and len(first.failed) == 1
