@@ -38,6 +38,16 @@ def test_the_command_line_imports_no_heavy_module(code):
     assert not heavy & _modules_after(code)
 
 
+def test_a_worker_runs_a_task_without_pandas_or_pyarrow():
+    """What a worker imports to run a task (the task's function, the Run it unpickles, its
+    start-up hook) leaves out the driver's table and file libraries (issue 15: a worker's
+    start is part of every sweep on workers)."""
+    code = ("import fcomp.task, fcomp.workers, fcomp.config\n"
+            "from fcomp.task import run_one\nfrom fcomp import config\n"
+            "run_one(config.Run({}, fcomp.params.make_params({'solver.horizon': 0.01}), 'x'))")
+    assert not {"pandas", "pyarrow", "matplotlib"} & _modules_after(code)
+
+
 def test_the_package_keeps_simulate_a_function_whatever_is_imported_first():
     """The submodule fcomp.simulate must not replace the function fcomp.simulate."""
     code = ("import fcomp.runner\nfrom fcomp import simulate, SimResult, __version__\n"
