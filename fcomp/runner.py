@@ -41,6 +41,7 @@ from fcomp.simulate import simulate
 from fcomp.stepcheck import halved, with_step_diffs
 from fcomp.table import CASE, SAMPLE, paper_layout
 from fcomp.task import make_row, measured_row, run_one
+from fcomp.warm import cached
 from fcomp.workers import WorkerDied, children_ignore_ctrl_c, run_alone
 
 
@@ -209,10 +210,15 @@ def execute(
         return Execution(0, remeasured)
     if progress is not None:
         progress(0, len(todo), None)
-    warm_up(notify, {r.params.solver.method for r in todo})
+    methods = {r.params.solver.method for r in todo}
     used, workers = choose_backend(backend, jobs, todo)
-    work = _Work(target, schemas, force, timeseries, progress, len(todo), responses)
     processes = used in ("loky", "dask") and workers > 1
+    # compile in this process, once, what workers would otherwise compile each at once; a
+    # kernel that numba's cache holds is left to them (loading it here would only delay
+    # their start, by most of a second)
+    if not processes or not all(cached(m) for m in methods):
+        warm_up(notify, methods)
+    work = _Work(target, schemas, force, timeseries, progress, len(todo), responses)
     with outdir.Claims(target) as work.claims, \
             children_ignore_ctrl_c() if processes else contextlib.nullcontext():
         _compute(todo, work, workers, used, scheduler)

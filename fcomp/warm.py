@@ -16,6 +16,25 @@ from concurrent.futures import ProcessPoolExecutor
 KERNEL_METHODS = ("rk4_events", "rk4")
 
 
+def cached(method: str) -> bool:
+    """Whether numba's cache on disk holds ``method``'s kernel compiled from the current
+    source for this machine's CPU, so that a process loads it instead of compiling it.
+
+    Reads the cache's index the way numba does (its stamp of the source file, the CPU and
+    the hash of the function's code; fcomp's kernels take one signature), through numba's
+    internal cache objects: any surprise there answers False, which only costs a warm-up."""
+    try:
+        if method == "rk4_events":
+            from fcomp.events import simulate_events_kernel as dispatcher
+        else:
+            from fcomp.kernel import simulate_kernel as dispatcher
+        cache = dispatcher._cache
+        want = cache._index_key((), dispatcher.targetctx.codegen())[1:]
+        return any(key[1:] == want for key in cache._cache_file._load_index())
+    except Exception:
+        return False
+
+
 def _warm(method: str) -> float:
     from fcomp.runner import warm_up
 

@@ -222,9 +222,15 @@ def test_the_install_step_compiles_both_kernels(small_config, tmp_path):
     """`python -m fcomp.warm` (make's install step) on an empty numba cache compiles the
     rk4 and the rk4_events kernels, so that sweeps of either method compile nothing."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    probe = [sys.executable, "-c", "from fcomp.warm import cached\n"
+             "print(cached('rk4'), cached('rk4_events'))"]
+    before = subprocess.run(probe, capture_output=True, text=True, env=env, check=True)
+    assert before.stdout.split() == ["False", "False"]  # an empty cache holds no kernel
     warm = subprocess.run([sys.executable, "-m", "fcomp.warm"], capture_output=True, text=True,
                           env=env, timeout=900)
     assert warm.returncode == 0, warm.stderr
+    after = subprocess.run(probe, capture_output=True, text=True, env=env, check=True)
+    assert after.stdout.split() == ["True", "True"]
     assert warm.stdout.startswith("fcomp: compiling the kernels once for this machine")
     for method in ("rk4", "rk4_events"):
         res = subprocess.run([sys.executable, "-m", "fcomp", "sweep", str(small_config), "--out",
@@ -233,3 +239,20 @@ def test_the_install_step_compiles_both_kernels(small_config, tmp_path):
                              capture_output=True, text=True, env=env, timeout=600)
         assert res.returncode == 0, res.stderr
         assert "compiling" not in res.stderr, method
+
+
+@pytest.mark.parametrize("backend, loaded", [("loky", 0), ("sequential", 1)])
+def test_a_sweep_on_workers_leaves_a_cached_kernel_to_them(small_config, tmp_path, backend,
+                                                           loaded):
+    """With the kernel in numba's cache (make's install step), a sweep on workers does not
+    load it in the driver, which would only delay the workers' start; one in this process
+    loads it once."""
+    code = (f"from fcomp import config\nfrom fcomp.runner import sweep\n"
+            f"exp = config.load({str(small_config)!r})\n"
+            f"s = sweep(exp, {str(tmp_path)!r}, jobs=2, backend={backend!r}, "
+            f"only={{'case': ['no_friction']}})\nassert s.ran > 1, s\n"
+            f"from fcomp.kernel import simulate_kernel\nprint(len(simulate_kernel.signatures))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert int(out.stdout.split()[-1]) == loaded
