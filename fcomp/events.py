@@ -103,6 +103,8 @@ def rhs_modes(t, t_held, y, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc, d, s, q):
     stuck = d == 0.0 and can_stick(p.friction_model)
     dx = 0.0 if stuck else v
     dv = 0.0 if stuck else (u - F) / M
+    if p.delay_steps == 0.0:  # undelayed, v_o is v: its rate is the mass's own
+        dv_o = dv
     gp = g_prime(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
     z_rate = gp * (u / M - a_hat * s) * p.observer_gamma  # eq. (32)
     # event functions: each mode holds while its function is >= 0

@@ -245,18 +245,23 @@ def test_rise_and_settling_functions_on_degenerate_input():
     assert settling_time(t, np.ones(11), 1.0) == 0.0
 
 
-@pytest.mark.xfail(strict=True, reason="rk4_events: events accumulate where a_hat reaches "
-                   "its bound in this run (found by the property test above); cause not found")
-def test_projection_bound_entry_does_not_chatter():
-    """a_hat rises through a_max = 0.5 at t = 0.493 s (free rate about +0.6 1/s): the
-    projection's mode should switch once, to the upper bound. The event method instead
-    locates switch after switch at that instant and stops with status chattering, at every
-    step from 1e-3 to 2.5e-4 s. The same run ends ok without the bound, with a_max = 0.3,
-    with the lncosh observer function, with the exact predictor or with T_d = 0.1; it
-    chatters with abs, power and quadratic, with or without the compensation."""
-    r = simulate({"friction.model": "coulomb", "predictor.name": "euler", "predictor.N": 1.0,
-                  "observer.g": "abs", "observer.k": 2.0, "observer.compensation": False,
-                  "measurement.delay": 0.0, "controller.form": "ramp", "reference.kind": "ramp",
-                  "reference.filter": False, "solver.method": "rk4_events",
-                  "solver.step": 1e-3, "solver.horizon": 3.0, "observer.a_max": 0.5})
+@pytest.mark.parametrize("g", ["abs", "power", "quadratic"])
+def test_projection_bound_entry_switches_once_undelayed(g):
+    """a_hat rises through a_max = 0.5 near t = 0.5 s (free rate about +0.6 1/s) without a
+    measurement delay: the projection's mode switches to the upper bound once and stays
+    there, as plain RK4 at a 100x finer step shows. (Found by the property test above: the
+    rate of v_o, which the release test reads, was 0 instead of the mass's acceleration
+    when v_o is v; the event method then released the estimate at once and located switch
+    after switch at the bound, status chattering.)"""
+    base = {"friction.model": "coulomb", "predictor.name": "euler", "predictor.N": 1.0,
+            "observer.g": g, "observer.k": 2.0, "observer.compensation": False,
+            "measurement.delay": 0.0, "controller.form": "ramp", "reference.kind": "ramp",
+            "reference.filter": False, "solver.horizon": 3.0, "observer.a_max": 0.5}
+    r = simulate({**base, "solver.method": "rk4_events", "solver.step": 1e-3})
     assert r.status == "ok", (r.status, r.t_fail)
+    assert r.n_events <= 8  # the bound entry and the loop's own few switches
+    fine = simulate({**base, "solver.method": "rk4", "solver.step": 1e-5})
+    a, a_fine = r.data["a_hat"], fine.data["a_hat"]
+    assert a.max() == 0.5 and a[-1] == 0.5  # on the bound from its entry to the end
+    # plain RK4 is first order where |v_hat| kinks g = abs; 1e-5 s steps: within 2e-3
+    assert np.abs(a - a_fine).max() < 2e-3
