@@ -50,11 +50,34 @@ def init_worker(parent_pid: int) -> None:
 
 def dask_setup(worker: Any) -> None:
     """Dask preload hook (``preload=["fcomp.workers"]``) of a local cluster's worker process:
-    it ignores Ctrl-C, the driver closes the cluster; and it logs only critical events (its
+    it ignores Ctrl-C, the driver closes the cluster; it logs only critical events (its
     errors when the scheduler goes away at the end or on an interrupt would otherwise fill
-    the terminal; the driver's scheduler and nannies still report restarts and failures)."""
+    the terminal; the driver's scheduler and nannies still report restarts and failures);
+    and its tasks open no client of their own (:func:`_no_worker_client`)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     logging.getLogger("distributed").setLevel(logging.CRITICAL)
+    _no_worker_client()
+
+
+def _no_worker_client() -> None:
+    """In this worker process, joblib's backend name ``dask`` runs a task's nested joblib
+    calls in sequence, in the task's own thread (a run makes none).
+
+    joblib's wrapper of each task on a worker enters ``parallel_config(backend="dask")``,
+    and joblib's Dask backend connects on creation: the first task of each worker opens a
+    Client to the scheduler from the worker (distributed's ``get_client``), with its own
+    periodic calls to the scheduler. On an interrupt the cluster is closed while the
+    workers' tasks still run, and distributed's teardown of such a client then prints on
+    the terminal the worker shares with the driver: its periodic scheduler-info call
+    fails on the client's closed connection pool (logged by tornado, "Exception in
+    callback ... _update_scheduler_info"), or the client is still open when the worker's
+    interpreter ends and its ``__del__`` raises on the closed event loop. Registering the
+    name here, before joblib's lazy registration of its own, means that client is never
+    made."""
+    import joblib
+    from joblib._parallel_backends import SequentialBackend
+
+    joblib.register_parallel_backend("dask", SequentialBackend)
 
 
 def _watch_parent(parent_pid: int) -> None:
