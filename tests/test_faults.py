@@ -342,10 +342,9 @@ def test_sigint_during_a_dask_sweep_ends_with_exit_130_and_its_line(tmp_path):
     assert f'File "{package}' not in err, err
 
 
-@pytest.mark.xfail(strict=False, reason="distributed's teardown after the interrupt prints "
-                   "a finalizer's traceback (Client.__del__ on a closed loop) or its loop's "
-                   "callback errors in some timings: 1 to 4 runs of 6 on this machine")
 def test_sigint_during_a_dask_sweep_is_one_line(tmp_path):
+    """Nothing else on stderr: in particular no teardown noise from the workers' processes,
+    which write to the driver's stderr (fcomp.workers.dask_setup)."""
     code, err = _interrupted_dask_sweep(tmp_path)
     assert code == 130 and "interrupted" in one_line(err)
 
