@@ -1,4 +1,4 @@
-"""Small sweeps: one process against loky workers (issue 13), and what ``auto`` picks.
+"""Small sweeps: one process against loky workers (issues 13 and 15), and what ``auto`` picks.
 
     python bench/sweep_backend.py [--sizes 2 4 8 16 32] [--repeat 3]
 
@@ -6,10 +6,16 @@ Each sweep runs in a fresh interpreter, as ``fcomp sweep`` does (the kernel alre
 numba's cache), over n Coulomb runs of Table 1's defaults (40 s at h = 1e-4, 400,000 RK4
 steps each): with ``sequential`` (in the driver), ``loky`` on 2 workers, and ``auto``.
 The sweep's wall time is timed inside the child, from the call of fcomp.runner.sweep to
-its return (interpreter start and imports are the same for all three). The repetitions
-of all sizes and backends are interleaved, medians quoted. It also prints the loky
-start-up that fcomp.backends.WORKER_START_S stands for: loky's wall time less the
-sequential time over 2, at the smallest size. Writes bench/results/sweep_backend.json.
+its return (interpreter start and imports are the same for all three); in one process it
+includes loading the kernel from numba's cache (L, timed apart by a warm-up in the
+sequential children), on workers the workers' start and their loading it. The
+repetitions of all sizes and backends are interleaved, medians quoted.
+
+It also derives what fcomp.backends.WORKER_START_S stands for. At the smallest size, with
+W the sequential sweep's time less L: the workers' start S = loky - W/2, and loky is the
+faster when W/2 > S - L. auto compares the runs' expected cost C (fcomp.backends.
+expected_cost, in idle-core seconds) with the threshold, so the threshold that matches
+this machine is (S - L) C / W. Writes bench/results/sweep_backend.json.
 """
 
 from __future__ import annotations
@@ -31,13 +37,18 @@ n, backend = int(sys.argv[1]), sys.argv[2]
 exp = config.from_dict({"name": "small", "base": {"friction.model": "coulomb"},
                         "sweep": [{"observer.k": [1 + 0.1 * i for i in range(n)]}],
                         "table": {"rows": ["observer.k"]}})
-warm_up()
+load = 0.0
+if backend == "sequential":  # the kernel's load, which the sweep would otherwise include
+    t0 = time.perf_counter()
+    warm_up()
+    load = time.perf_counter() - t0
+from fcomp.backends import expected_cost
 with tempfile.TemporaryDirectory() as out:
     t0 = time.perf_counter()
     s = sweep(exp, out, jobs=2, backend=backend)
-    wall = time.perf_counter() - t0
-print(json.dumps({"n": n, "backend": backend, "wall": wall, "used": s.backend,
-                  "workers": s.workers}))
+    wall = time.perf_counter() - t0 + load
+print(json.dumps({"n": n, "backend": backend, "wall": wall, "load": load, "used": s.backend,
+                  "workers": s.workers, "expected": sum(expected_cost(r) for r in exp.runs)}))
 """
 
 
@@ -48,6 +59,8 @@ def main() -> None:
     args = ap.parse_args()
     backends = ("sequential", "loky", "auto")
     walls: dict[tuple[int, str], list[float]] = {}
+    loads: list[float] = []
+    expected: dict[int, float] = {}
     used: dict[int, str] = {}
     for _ in range(args.repeat):
         for n in args.sizes:
@@ -56,6 +69,9 @@ def main() -> None:
                                      capture_output=True, text=True, cwd=ROOT)
                 rec = json.loads(out.stdout.splitlines()[-1])
                 walls.setdefault((n, b), []).append(rec["wall"])
+                expected[n] = rec["expected"]
+                if b == "sequential" and n == args.sizes[0]:
+                    loads.append(rec["load"])
                 if b == "auto":
                     used[n] = f"{rec['used']} ({rec['workers']})"
     med = {k: statistics.median(v) for k, v in walls.items()}
@@ -65,13 +81,21 @@ def main() -> None:
     for n in args.sizes:
         print(f"| {n} | {med[(n, 'sequential')]:.2f} | {med[(n, 'loky')]:.2f} | "
               f"{med[(n, 'auto')]:.2f} | {used[n]} |")
+    from fcomp.backends import WORKER_START_S
+
     n0 = args.sizes[0]
-    start = med[(n0, "loky")] - med[(n0, "sequential")] / 2
-    print(f"\nloky start-up (loky - sequential/2 at {n0} runs): {start:.2f} s")
+    load = statistics.median(loads)
+    work = med[(n0, "sequential")] - load
+    start = med[(n0, "loky")] - work / 2
+    threshold = (start - load) * expected[n0] / work
+    print(f"\nkernel load in one process L = {load:.2f} s; workers' start S = loky - W/2 at "
+          f"{n0} runs = {start:.2f} s; threshold matching this machine (S - L) C / W = "
+          f"{threshold:.2f} s (fcomp.backends.WORKER_START_S = {WORKER_START_S})")
     out = ROOT / "bench" / "results" / "sweep_backend.json"
     out.write_text(json.dumps({"repeat": args.repeat, "median_wall_s": {
         f"{n}:{b}": v for (n, b), v in med.items()}, "auto_chose": used,
-        "loky_start_s": start}, indent=1) + "\n")
+        "loky_start_s": start, "load_s": load, "expected_s": expected,
+        "threshold_s": threshold, "worker_start_s": WORKER_START_S}, indent=1) + "\n")
 
 
 if __name__ == "__main__":
