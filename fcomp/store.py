@@ -267,8 +267,42 @@ def write_run(out: Path, row: dict[str, Any]) -> None:
 
     One row of some 70 columns: uncompressed and without column statistics, which cost more
     than they save on a file of one value per column."""
-    _atomic_write(_run_table(row), run_dir(out) / f"{row['run_hash']}.parquet",
-                  compression="none", write_statistics=False)
+    table = _run_table(row)
+    path = run_dir(out) / f"{row['run_hash']}.parquet"
+    _atomic_write(table, path, compression="none", write_statistics=False)
+    try:
+        _WRITTEN[path] = (_identity(path), table.schema, table.to_pylist()[0])
+    except OSError:  # gone already (another process's clean): read_runs will not find it
+        pass
+
+
+#: Run files this process wrote and has not read back since: path -> (the file's identity
+#: just after the write, its schema, its row as a reader gets it). A merge in the same
+#: process takes the row from here while the file on disk is still that file (same inode,
+#: size and modification time), instead of parsing it again (3-4 ms a file, most of the
+#: merge at the end of a sweep).
+_WRITTEN: dict[Path, tuple[tuple[int, int, int], pa.Schema, dict[str, Any]]] = {}
+
+
+def _identity(path: Path) -> tuple[int, int, int]:
+    st = os.stat(path)
+    return st.st_ino, st.st_size, st.st_mtime_ns
+
+
+def _written_row(path: Path, schema: pa.Schema | None) -> tuple[pa.Schema, dict] | None:
+    """(schema, row) of a run file this process wrote, if the file is still that one and
+    of ``schema`` (None: any); forgotten once asked for."""
+    entry = _WRITTEN.pop(path, None)
+    if entry is None:
+        return None
+    identity, written, row = entry
+    try:
+        same = _identity(path) == identity
+    except OSError:
+        return None
+    if not same or (schema is not None and _schema_problem(written, schema) is not None):
+        return None
+    return written, row
 
 
 def _run_table(row: dict[str, Any]) -> pa.Table:
@@ -369,8 +403,14 @@ def read_runs(out: Path, hashes: set[str] | None = None,
     rows: list[dict[str, Any]] = []
     floats: set[str] = set()
     for f in files:
+        schema = None if expected is None else expected[f.stem]
+        written = _written_row(f, schema)
+        if written is not None:
+            rows.append(written[1])
+            floats.update(fl.name for fl in written[0] if pa.types.is_floating(fl.type))
+            continue
         # an unreadable or foreign file is a run to redo, not a row
-        table = _read_run_file(f, None, None if expected is None else expected[f.stem])
+        table = _read_run_file(f, None, schema)
         if table is not None:
             rows.extend(table.to_pylist())
             floats.update(fl.name for fl in table.schema if pa.types.is_floating(fl.type))

@@ -12,6 +12,7 @@ from importlib import metadata
 from pathlib import Path
 
 import pandas as pd
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 from typer.testing import CliRunner
@@ -109,3 +110,27 @@ def test_run_timeseries_honours_the_suffix(tmp_path, suffix):
 def test_run_timeseries_refuses_an_unknown_suffix_before_running(tmp_path):
     res = runner.invoke(app, ["run", "--timeseries", str(tmp_path / "x.xlsx")])
     assert res.exit_code == 2 and ".csv" in res.output and "status" not in res.output
+
+
+def test_a_merge_in_the_writing_process_reads_what_a_new_process_reads(small_config, tmp_path):
+    """The rows a sweep's merge takes from what this process wrote (store._WRITTEN) equal
+    those parsed from the files; a file replaced on disk since is read from disk."""
+    exp = config.load(small_config)
+    out = tmp_path / "out"
+    s = sweep(exp, out, backend="sequential", only={"case": ["no_friction"]})
+    for path in store.run_dir(s.out).glob("*.parquet"):  # written again by this process
+        store.write_run(s.out, store.read_run(s.out, path.stem))
+    cached = store.read_runs(s.out)
+    assert not store._WRITTEN  # each taken once
+    parsed = store.read_runs(s.out)
+    pd.testing.assert_frame_equal(cached, parsed)
+    first = sorted(store.run_dir(s.out).glob("*.parquet"))[0]
+    row = store.read_run(s.out, first.stem)
+    store.write_run(s.out, row)
+    table = pq.read_table(first)  # replaced by another writer: a new file, another wall time
+    table = table.set_column(table.schema.get_field_index("wall_time"), "wall_time",
+                             pa.array([123.0]))
+    first.unlink()
+    pq.write_table(table, first)
+    merged = store.read_runs(s.out).set_index("run_hash")
+    assert merged.loc[first.stem, "wall_time"] == 123.0
