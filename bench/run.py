@@ -517,27 +517,28 @@ CONV3_NOTES = """
 """
 
 SWEEP_INTRO = """
-Repetitions interleaved, medians. *table3_exp* is configs/table3.toml with
-`solver.method = "rk4_lugre_exp"` at h = 5e-4 s, the largest step that section 5 found
-good for every configuration that settles. Per-run overhead: one run after the other in
-one process, `runner.run_one` + `store.write_run` (parameters, kernel, metrics, the row,
-its Parquet file) over the kernel's own time, minus one. Overhead on 2 workers: the
-sweep's wall time x 2 over the sum of the runs' `run_one` times, minus one (dispatch, the
-last runs' load imbalance, merging the tables).
+Repetitions interleaved, medians. The sweeps run in one process (`runner.sweep`, as the
+CLI calls it); loky keeps its 2 workers between them, so the 2-worker medians are of
+sweeps whose workers are up (their start is section 4's and docs/startup.md's).
+*table3_exp* is configs/table3.toml with `solver.method = "rk4_lugre_exp"` at
+h = 5e-4 s. Per-run overhead: one run after the other in one process, `task.run_one` and
+the run's two files (response and row) over the kernel's own time, minus one. Overhead
+on 2 workers: the sweep's wall time x 2 over the sum of the runs' `run_one` times, minus
+one (dispatch, the driver's writing, the last runs' load imbalance, the merge).
 """
 
 SWEEP_NOTES = """
 - table3_exp is a speed measurement: at 5e-4 s its metrics equal the paper method's in
   32 of the 42 runs (section 5, the committed Table 3); the rest differ in the settling
   time of slow runs.
-- Each worker loads the compiled kernel from numba's cache once (`runner.warm_up` compiles
-  it in the driver first, so that two workers never compile at the same time); no run
-  compiles.
-- The cost of a run outside the kernel is about 8 ms (metrics on the 40,001-sample log,
-  the row, a one-row Parquet file written and renamed): a few per cent of a Table 3 run,
-  but about 9 % of a 0.1 s Coulomb run and 30 % of a 25 ms rk4_lugre_exp run, which is
-  why the short sweeps scale less than 2x. Writing the row with `pa.Table.from_pylist`
-  instead of through pandas took 4 ms off it.
+- Each worker loads the compiled kernel from numba's cache once; a driver whose kernels
+  are not in the cache compiles them first (`runner.warm_up`), so that two workers never
+  compile at once, and otherwise leaves them to the workers (`warm.cached`).
+- The driver's part of a run is its two files. Written as in issue 15's change they cost
+  a few ms (the response LZ4 and byte-stream-split, the row from its cached schema and
+  uncompressed, each file encoded in memory and written in one call) against 18 + 6 ms
+  before, and the merge at the end takes the rows the driver wrote from memory instead of
+  parsing the files again (0.06-0.13 s for Table 2 against 0.31-0.35 s).
 - Memory of a sweep, sampled with `ps` during `fcomp sweep configs/table3.toml`
   (2026-12-15): the driver 311 MB, each of the 2 loky workers 306-310 MB (an interpreter
   with NumPy, numba and the loaded kernel, as for one run in section 4), loky's resource

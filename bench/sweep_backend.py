@@ -11,11 +11,13 @@ includes loading the kernel from numba's cache (L, timed apart by a warm-up in t
 sequential children), on workers the workers' start and their loading it. The
 repetitions of all sizes and backends are interleaved, medians quoted.
 
-It also derives what fcomp.backends.WORKER_START_S stands for. At the smallest size, with
-W the sequential sweep's time less L: the workers' start S = loky - W/2, and loky is the
-faster when W/2 > S - L. auto compares the runs' expected cost C (fcomp.backends.
-expected_cost, in idle-core seconds) with the threshold, so the threshold that matches
-this machine is (S - L) C / W. Writes bench/results/sweep_backend.json.
+It also derives what fcomp.backends.WORKER_START_S stands for. With W the sequential
+sweep's time less L: the workers' start S = loky - W/2 at the smallest size; their
+parallel efficiency e = W / (2 (loky - S)) at the largest; loky is then the faster for
+W > W* = (S - L) / (1 - 1 / (2 e)). auto compares the runs' expected cost C
+(fcomp.backends.expected_cost, in idle-core seconds) with the threshold as C/2 > T on 2
+workers, so the T that matches this machine is C*/2, C* the expected cost of W* (at the
+largest size's ratio C/W). Writes bench/results/sweep_backend.json.
 """
 
 from __future__ import annotations
@@ -83,19 +85,22 @@ def main() -> None:
               f"{med[(n, 'auto')]:.2f} | {used[n]} |")
     from fcomp.backends import WORKER_START_S
 
-    n0 = args.sizes[0]
+    n0, n1 = args.sizes[0], args.sizes[-1]
     load = statistics.median(loads)
-    work = med[(n0, "sequential")] - load
-    start = med[(n0, "loky")] - work / 2
-    threshold = (start - load) * expected[n0] / work
-    print(f"\nkernel load in one process L = {load:.2f} s; workers' start S = loky - W/2 at "
-          f"{n0} runs = {start:.2f} s; threshold matching this machine (S - L) C / W = "
-          f"{threshold:.2f} s (fcomp.backends.WORKER_START_S = {WORKER_START_S})")
+    work = {n: med[(n, "sequential")] - load for n in (n0, n1)}
+    start = med[(n0, "loky")] - work[n0] / 2
+    eff = work[n1] / (2 * (med[(n1, "loky")] - start))
+    w_star = (start - load) / (1 - 1 / (2 * eff)) if eff > 0.5 else float("inf")
+    threshold = w_star * expected[n1] / work[n1] / 2
+    print(f"\nkernel load in one process L = {load:.2f} s; workers' start S = {start:.2f} s "
+          f"(at {n0} runs); their efficiency e = {eff:.2f} (at {n1}); workers faster from "
+          f"W* = {w_star:.1f} s of runs; T matching this machine {threshold:.2f} s "
+          f"(fcomp.backends.WORKER_START_S = {WORKER_START_S})")
     out = ROOT / "bench" / "results" / "sweep_backend.json"
     out.write_text(json.dumps({"repeat": args.repeat, "median_wall_s": {
         f"{n}:{b}": v for (n, b), v in med.items()}, "auto_chose": used,
-        "loky_start_s": start, "load_s": load, "expected_s": expected,
-        "threshold_s": threshold, "worker_start_s": WORKER_START_S}, indent=1) + "\n")
+        "loky_start_s": start, "load_s": load, "expected_s": expected, "efficiency": eff,
+        "crossover_work_s": w_star, "threshold_s": threshold, "worker_start_s": WORKER_START_S}, indent=1) + "\n")
 
 
 if __name__ == "__main__":
