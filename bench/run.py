@@ -539,10 +539,11 @@ SWEEP_NOTES = """
   uncompressed, each file encoded in memory and written in one call) against 18 + 6 ms
   before, and the merge at the end takes the rows the driver wrote from memory instead of
   parsing the files again (0.06-0.13 s for Table 2 against 0.31-0.35 s).
-- Memory of a sweep, sampled with `ps` during `fcomp sweep configs/table3.toml`
-  (2026-12-15): the driver 311 MB, each of the 2 loky workers 306-310 MB (an interpreter
-  with NumPy, numba and the loaded kernel, as for one run in section 4), loky's resource
-  tracker 43 MB.
+- Memory of a sweep, sampled with `ps` 9 s into `fcomp sweep configs/table3.toml
+  --backend loky` (2026-12-16): the driver 216 MB (it no longer loads the cached kernel),
+  each of the 2 loky workers 186 MB (an interpreter with NumPy, numba, pydantic and the
+  loaded kernel; 306-310 MB on 2026-12-15, when a worker imported pandas and pyarrow as
+  well), loky's resource tracker 40 MB.
 """
 
 SCALING_INTRO = """
