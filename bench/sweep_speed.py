@@ -7,9 +7,10 @@ Three sweeps, repetitions interleaved so that all see the same machine load:
 - table2: configs/table2.toml as committed (Coulomb, rk4_events at h = 1e-3);
 - table3: configs/table3.toml as committed (LuGre, rk4_events at h = 2.5e-4);
 - table3_exp: configs/table3.toml with solver.method = "rk4_lugre_exp" at h = 5e-4.
-The sweeps run in this process (sweep(), as the CLI calls it); loky keeps its two workers
-between sweeps, so the medians are of sweeps whose workers are up. The start of the workers
-themselves, and a sweep as a new process meets it, are bench/sweep_backend.py's.
+The sweeps run in this process (sweep(), as the CLI calls it), both kernels loaded; loky
+keeps its two workers between sweeps, and they are started once before the timed sweeps, so
+the medians are of sweeps whose workers are up. The start of the workers themselves, and a
+sweep as a new process meets it, are bench/sweep_backend.py's.
 Overheads:
 - per run: in this process, one run after the other, the time of runner.run_one plus the
   response and row files (parameters, simulate, metrics, the row, its two Parquet files)
@@ -112,12 +113,12 @@ def per_run_parts(exp) -> dict[str, float]:
 
 def response_formats(exp, reps: int = 30) -> dict[str, dict[str, float]]:
     """Time (median ms) and size (kB) of one Table 2 response file, as fcomp writes it and
-    in the format it wrote before (zstd, with dictionaries and statistics)."""
+    in the format it wrote before (zstd, with dictionaries and statistics), both written
+    the same way (fcomp.store._small_write), so that the formats alone differ."""
 
 
     import numpy as np
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     from fcomp import store
     from fcomp.metrics import RESPONSE_COLUMNS
@@ -131,11 +132,10 @@ def response_formats(exp, reps: int = 30) -> dict[str, dict[str, float]]:
             store.write_response(Path(d), f"now{i}", response)
             return store.response_dir(Path(d)) / f"now{i}.parquet"
 
-        def before(i):
+        def before(i):  # the same write path, the former format's options
             path = Path(d) / f"before{i}.parquet"
             table = pa.table({k: np.asarray(v, dtype=float) for k, v in response.items()})
-            with open(path, "wb") as fh:
-                pq.write_table(table, fh, compression="zstd")
+            store._small_write(table, path, compression="zstd")
             return path
 
         for name, write in (("now", now), ("before", before)):
@@ -193,8 +193,13 @@ def main() -> None:
     args = ap.parse_args()
     from fcomp.runner import warm_up
 
-    warm_up()
+    warm_up(None, {"rk4", "rk4_events"})  # both kernels in this process, for 1 worker
     exps = experiments()
+    # the 2 workers started once, untimed: every 2-worker median is of sweeps whose
+    # workers are up (their start is bench/sweep_backend.py's)
+    import dataclasses
+
+    one_sweep(dataclasses.replace(exps["table2"], runs=exps["table2"].runs[:2]), 2)
     wall = {(n, j): [] for n in exps for j in (1, 2)}
     busy = {(n, j): [] for n in exps for j in (1, 2)}
     identical = {}

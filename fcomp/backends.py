@@ -21,12 +21,15 @@ from fcomp.workers import init_worker
 
 SCHEDULER_ENV = "FCOMP_SCHEDULER"
 
-#: Wall seconds before a pool of loky workers runs its first simulation: each worker is a
-#: fresh interpreter that imports fcomp (numba, pandas, pyarrow) and loads the compiled
-#: kernel from numba's cache, about 1.7 s of CPU each (bench/sweep_backend.py measured
-#: 9 s of wall time on 2 cores that other jobs kept busy). Set high: a sweep that could
-#: have gained a little runs in one process rather than one that loses seconds on workers.
-WORKER_START_S = 5.0
+#: The time workers must save before a sweep runs on them [s]: C (1 - 1/n) for C expected
+#: seconds of runs on n workers (choose_backend). Each worker is a fresh interpreter that
+#: imports what a run needs (numba, pydantic; fcomp.task) and loads the compiled kernel
+#: from numba's cache: bench/sweep_backend.py measured 1.5-1.8 s for two on this machine
+#: (2.6 s before issue 15, 9 s on 2 cores that other jobs kept busy), and the threshold
+#: that matched its two runs of 2026-12-16 at 1.0 and 2.1 s. Set above both: a sweep
+#: that could have gained a little runs in one process rather than one that loses
+#: seconds on workers.
+WORKER_START_S = 2.5
 
 #: Kernel seconds per RK4 step on an idle core (docs/performance.md, section 1: 205 ns
 #: Coulomb, 230 ns LuGre, 270 ns with the exponential bristle step; rk4_events 1.4-2.4 us

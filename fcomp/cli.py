@@ -133,7 +133,7 @@ def sweep(
     verbose: Annotated[bool, typer.Option(
         "--verbose", "-v", help="A line per finished run with its labels and metrics.")] = False,
     responses: Annotated[bool, typer.Option(
-        help="Keep each run's response (about 1 MB a run), so that changed metrics.* "
+        help="Keep each run's response (about 0.1 MB a run), so that changed metrics.* "
              "re-measure instead of re-simulating; --no-responses for large sampled sweeps.")] = True,
     check_step: Annotated[bool, typer.Option(
         "--check-step", help="Also run every run at half its step: metrics.parquet gets each "

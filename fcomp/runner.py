@@ -41,7 +41,7 @@ from fcomp.simulate import simulate
 from fcomp.stepcheck import halved, with_step_diffs
 from fcomp.table import CASE, SAMPLE, paper_layout
 from fcomp.task import make_row, measured_row, run_one
-from fcomp.warm import cached
+from fcomp.warm import WARM_RUN, cached
 from fcomp.workers import WorkerDied, children_ignore_ctrl_c, run_alone
 
 
@@ -149,8 +149,7 @@ def warm_up(notify: Callable[[str], None] | None = None,
 
     with event.install_listener("numba:compile", Compiling()):
         for method in sorted(methods):
-            simulate({"solver.horizon": 0.01, "solver.step": 1e-3, "solver.log_interval": 1e-3,
-                      "measurement.delay": 0.0, "solver.method": method})
+            simulate({**WARM_RUN, "solver.method": method})
 
 
 def checked_target(out: str | Path, name: str, jobs: int, backend: str,
@@ -351,7 +350,7 @@ def sweep(
 
     Failures (diverged or error) of this sweep and of earlier, resumed ones are listed in
     the summary. ``only`` runs a subset (fcomp.selection); the tables are still those of
-    every run of ``exp`` on disk. ``responses=False`` keeps no response files (about 1 MB
+    every run of ``exp`` on disk. ``responses=False`` keeps no response files (about 0.1 MB
     a run at a 1 ms log over 40 s).
     """
     from fcomp.selection import select

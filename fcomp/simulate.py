@@ -21,7 +21,6 @@ from typing import Any
 import numpy as np
 
 from fcomp import kernel
-from fcomp.registry import METHOD
 from fcomp.packing import LOG_COLUMNS, NLOG, initial_state, log_rows, pack
 from fcomp.params import SimParams, make_params
 from fcomp.registry import STATUS, STATUS_NAMES
@@ -128,20 +127,32 @@ def stoppable(stop: np.ndarray, wanted: bool = True):
         write.close()
 
 
+def kernel_entry(p: SimParams):
+    """The kernel entry point of ``p``'s solver method."""
+    if p.solver.method == "rk4_events":
+        from fcomp.events import simulate_events_kernel  # compiled on first use only
+
+        return simulate_events_kernel
+    return kernel.simulate_kernel
+
+
+def kernel_call(p: SimParams) -> tuple[Any, tuple]:
+    """The kernel entry point of ``p``'s solver method and its arguments (the packed
+    parameters, the initial state, the log to fill), all but the stop flag."""
+    kp = pack(p)
+    return kernel_entry(p), (kp, initial_state(p), np.empty((log_rows(kp), NLOG)))
+
+
 def simulate(params: SimParams | dict[str, Any] | None = None) -> SimResult:
     """Run one closed-loop simulation of Figure 1.
 
     ``params`` is a SimParams, or a dict of (dotted) overrides of the Table 1 defaults.
     """
     p = params if isinstance(params, SimParams) else make_params(params)
-    kp = pack(p)
-    log = np.empty((log_rows(kp), NLOG))
-    if kp.solver_method == METHOD["rk4_events"]:
-        from fcomp.events import simulate_events_kernel as run  # compiled on first use only
-    else:
-        run = kernel.simulate_kernel
+    run, args = kernel_call(p)
+    kp, _, log = args
     start = time.perf_counter()
-    out = _run_kernel(run, (kp, initial_state(p), log), kp.n_steps)
+    out = _run_kernel(run, args, kp.n_steps)
     wall = time.perf_counter() - start
     rows, status, t_fail = out[:3]
     n_events = int(out[3]) if len(out) > 3 else None

@@ -219,13 +219,21 @@ def atomic_file(path: Path) -> Iterator[BinaryIO]:
 
 
 def _atomic_write(table: pa.Table, path: Path, **options: Any) -> None:
-    """``table`` as the Parquet file ``path`` (:func:`atomic_file`), encoded in memory and
-    written in one call: through a Python file object Arrow makes one call per piece, which
-    doubles the cost of a small file."""
+    """``table`` as the Parquet file ``path`` (:func:`atomic_file`), streamed to it."""
+    with atomic_file(path) as fh:
+        pq.write_table(table, fh, **options)
+
+
+def _small_write(table: pa.Table, path: Path, **options: Any) -> bytes:
+    """A small ``table`` (a run's row or response) as the Parquet file ``path``, encoded in
+    memory and written in one call: through a Python file object Arrow makes one call per
+    piece, which doubles the cost of a file of a few kB. Returns the file's bytes."""
     buffer = pa.BufferOutputStream()
     pq.write_table(table, buffer, **options)
+    data = buffer.getvalue().to_pybytes()
     with atomic_file(path) as fh:
-        fh.write(buffer.getvalue())
+        fh.write(data)
+    return data
 
 
 #: Columns that may hold only missing values in one file but are text when present: labels,
@@ -269,40 +277,36 @@ def write_run(out: Path, row: dict[str, Any]) -> None:
     than they save on a file of one value per column."""
     table = _run_table(row)
     path = run_dir(out) / f"{row['run_hash']}.parquet"
-    _atomic_write(table, path, compression="none", write_statistics=False)
-    try:
-        _WRITTEN[path] = (_identity(path), table.schema, table.to_pylist()[0])
-    except OSError:  # gone already (another process's clean): read_runs will not find it
-        pass
+    data = _small_write(table, path, compression="none", write_statistics=False)
+    while len(_WRITTEN) >= MAX_WRITTEN:  # the oldest first
+        del _WRITTEN[next(iter(_WRITTEN))]
+    _WRITTEN[path] = (data, table.schema, table.to_pylist()[0])
 
 
-#: Run files this process wrote and has not read back since: path -> (the file's identity
-#: just after the write, its schema, its row as a reader gets it). A merge in the same
-#: process takes the row from here while the file on disk is still that file (same inode,
-#: size and modification time), instead of parsing it again (3-4 ms a file, most of the
-#: merge at the end of a sweep).
-_WRITTEN: dict[Path, tuple[tuple[int, int, int], pa.Schema, dict[str, Any]]] = {}
-
-
-def _identity(path: Path) -> tuple[int, int, int]:
-    st = os.stat(path)
-    return st.st_ino, st.st_size, st.st_mtime_ns
+#: Run files this process wrote and has not read back since: path -> (the file's bytes, its
+#: schema, its row as a reader gets it). A merge in the same process takes the row from
+#: here while the file on disk still holds those bytes (reading them back costs tens of
+#: microseconds), instead of parsing the file again (3-4 ms a file, most of the merge at
+#: the end of a sweep). At most MAX_WRITTEN entries (some 30 kB each).
+_WRITTEN: dict[Path, tuple[bytes, pa.Schema, dict[str, Any]]] = {}
+MAX_WRITTEN = 2000
 
 
 def _written_row(path: Path, schema: pa.Schema | None) -> tuple[pa.Schema, dict] | None:
-    """(schema, row) of a run file this process wrote, if the file is still that one and
-    of ``schema`` (None: any); forgotten once asked for."""
+    """(schema, row) of a run file this process wrote, if the file still holds what was
+    written and is of ``schema`` (None: any); forgotten once asked for."""
     entry = _WRITTEN.pop(path, None)
     if entry is None:
         return None
-    identity, written, row = entry
+    data, written, row = entry
     try:
-        same = _identity(path) == identity
+        with open(path, "rb") as fh:
+            same = fh.read(len(data) + 1) == data
     except OSError:
         return None
     if not same or (schema is not None and _schema_problem(written, schema) is not None):
         return None
-    return written, row
+    return written, dict(row)
 
 
 def _run_table(row: dict[str, Any]) -> pa.Table:
@@ -323,7 +327,11 @@ def _run_table(row: dict[str, Any]) -> pa.Table:
 def read_run(out: Path, run_hash: str, schema: pa.Schema | None = None) -> dict[str, Any] | None:
     """One persisted run's row (missing values as None), or None if it cannot be read or is
     not what fcomp writes for that run (with ``schema``: of that schema)."""
-    table = _read_run_file(run_dir(out) / f"{run_hash}.parquet", None, schema)
+    path = run_dir(out) / f"{run_hash}.parquet"
+    written = _written_row(path, schema)
+    if written is not None:
+        return written[1]
+    table = _read_run_file(path, None, schema)
     return None if table is None else table.to_pylist()[0]
 
 
@@ -334,7 +342,7 @@ def write_response(out: Path, run_hash: str, response: dict[str, Any]) -> None:
     and LZ4-compressed, without dictionaries or statistics: a third of the time and of the
     size of zstd with dictionaries, the format before (bench/sweep_speed.py)."""
     table = pa.table({k: np.asarray(v, dtype=float) for k, v in response.items()})
-    _atomic_write(table, response_dir(out) / f"{run_hash}.parquet", compression="lz4",
+    _small_write(table, response_dir(out) / f"{run_hash}.parquet", compression="lz4",
                   use_dictionary=False, write_statistics=False,
                   column_encoding="BYTE_STREAM_SPLIT")
 

@@ -9,28 +9,45 @@ the cache is loaded in a fraction of a second.
 
 from __future__ import annotations
 
+import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 
 #: One method per kernel: rk4_lugre_exp shares rk4's kernel (the method is a runtime code).
 KERNEL_METHODS = ("rk4_events", "rk4")
+#: The run that compiles or loads a kernel (fcomp.runner.warm_up): short, any method.
+WARM_RUN = {"solver.horizon": 0.01, "solver.step": 1e-3, "solver.log_interval": 1e-3,
+            "measurement.delay": 0.0}
 
 
 def cached(method: str) -> bool:
-    """Whether numba's cache on disk holds ``method``'s kernel compiled from the current
-    source for this machine's CPU, so that a process loads it instead of compiling it.
+    """Whether numba's cache on disk holds ``method``'s kernel, compiled from the current
+    source for this machine's CPU and for the argument types a run passes it, so that a
+    process loads it instead of compiling it.
 
-    Reads the cache's index the way numba does (its stamp of the source file, the CPU and
-    the hash of the function's code; fcomp's kernels take one signature), through numba's
-    internal cache objects: any surprise there answers False, which only costs a warm-up."""
+    Looks the kernel up in the cache's index the way numba does (the index's stamp of the
+    source file; a key of the argument types, the CPU and the hash of the function's code)
+    and checks that the file it names exists. It goes through numba's internal cache
+    objects: any surprise there answers False, which only costs a warm-up."""
     try:
-        if method == "rk4_events":
-            from fcomp.events import simulate_events_kernel as dispatcher
-        else:
-            from fcomp.kernel import simulate_kernel as dispatcher
-        cache = dispatcher._cache
-        want = cache._index_key((), dispatcher.targetctx.codegen())[1:]
-        return any(key[1:] == want for key in cache._cache_file._load_index())
+        import numpy as np
+        from numba import typeof
+        from numba.core.typing.typeof import Purpose
+
+        from fcomp.params import make_params
+        from fcomp.simulate import kernel_entry
+
+        from fcomp.packing import NLOG, NSTATE, pack
+
+        p = make_params({"solver.method": method, **WARM_RUN})
+        run = kernel_entry(p)
+        # the arguments of kernel_call's types, without calling compiled code to make them
+        args = (pack(p), np.zeros(NSTATE), np.empty((1, NLOG)), np.zeros(1, np.int8))
+        types = tuple(typeof(a, Purpose.argument) for a in args)
+        cache = run._cache
+        name = cache._cache_file._load_index().get(
+            cache._index_key(types, run.targetctx.codegen()))
+        return name is not None and os.path.exists(os.path.join(cache._cache_path, name))
     except Exception:
         return False
 

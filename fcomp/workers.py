@@ -75,8 +75,11 @@ def _no_worker_client() -> None:
     name here, before joblib's lazy registration of its own, means that client is never
     made."""
     import joblib
-    from joblib._parallel_backends import SequentialBackend
 
+    try:  # joblib's own class, not a public name: without it, workers open their clients
+        from joblib._parallel_backends import SequentialBackend
+    except ImportError:
+        return
     joblib.register_parallel_backend("dask", SequentialBackend)
 
 

@@ -113,24 +113,28 @@ def test_run_timeseries_refuses_an_unknown_suffix_before_running(tmp_path):
 
 
 def test_a_merge_in_the_writing_process_reads_what_a_new_process_reads(small_config, tmp_path):
-    """The rows a sweep's merge takes from what this process wrote (store._WRITTEN) equal
-    those parsed from the files; a file replaced on disk since is read from disk."""
+    """The rows a merge takes from what this process wrote (store._WRITTEN) equal those
+    parsed from the files, missing values and text columns included; a file whose bytes
+    changed since is read from disk, even at the same size."""
+    from fcomp.runner import execute
+
     exp = config.load(small_config)
-    out = tmp_path / "out"
-    s = sweep(exp, out, backend="sequential", only={"case": ["no_friction"]})
-    for path in store.run_dir(s.out).glob("*.parquet"):  # written again by this process
-        store.write_run(s.out, store.read_run(s.out, path.stem))
-    cached = store.read_runs(s.out)
-    assert not store._WRITTEN  # each taken once
-    parsed = store.read_runs(s.out)
+    target = tmp_path / "out"
+    runs = [r for r in exp.runs if r.labels["case"] in ("no_friction", "pade1")]
+    assert execute(runs, target, backend="sequential").ran == len(runs)
+    mine = {p for p in store._WRITTEN if p.parent == store.run_dir(target)}
+    assert len(mine) == len(runs)
+    cached = store.read_runs(target)
+    assert not mine & set(store._WRITTEN)  # each taken once
+    parsed = store.read_runs(target)
+    assert cached.isna().to_numpy().any()  # parameters that do not act are missing
     pd.testing.assert_frame_equal(cached, parsed)
-    first = sorted(store.run_dir(s.out).glob("*.parquet"))[0]
-    row = store.read_run(s.out, first.stem)
-    store.write_run(s.out, row)
-    table = pq.read_table(first)  # replaced by another writer: a new file, another wall time
+    first = sorted(mine)[0]
+    store.write_run(target, store.read_run(target, first.stem))
+    table = pq.read_table(first)  # another writer's file of the same size: other wall time
     table = table.set_column(table.schema.get_field_index("wall_time"), "wall_time",
                              pa.array([123.0]))
-    first.unlink()
-    pq.write_table(table, first)
-    merged = store.read_runs(s.out).set_index("run_hash")
-    assert merged.loc[first.stem, "wall_time"] == 123.0
+    size = first.stat().st_size
+    pq.write_table(table, first, compression="none", write_statistics=False)
+    assert first.stat().st_size == size
+    assert store.read_runs(target).set_index("run_hash").loc[first.stem, "wall_time"] == 123.0

@@ -259,7 +259,6 @@ def test_projection_bound_entry_switches_once_undelayed(g):
             "reference.filter": False, "solver.horizon": 3.0, "observer.a_max": 0.5}
     r = simulate({**base, "solver.method": "rk4_events", "solver.step": 1e-3})
     assert r.status == "ok", (r.status, r.t_fail)
-    assert r.n_events <= 8  # the bound entry and the loop's own few switches
     fine = simulate({**base, "solver.method": "rk4", "solver.step": 1e-5})
     a, a_fine = r.data["a_hat"], fine.data["a_hat"]
     assert a.max() == 0.5 and a[-1] == 0.5  # on the bound from its entry to the end

@@ -247,6 +247,8 @@ def test_a_sweep_on_workers_leaves_a_cached_kernel_to_them(small_config, tmp_pat
     """With the kernel in numba's cache (make's install step), a sweep on workers does not
     load it in the driver, which would only delay the workers' start; one in this process
     loads it once."""
+    subprocess.run([sys.executable, "-m", "fcomp.warm"], check=True, capture_output=True,
+                   timeout=900)  # the precondition: a few seconds when the cache holds both
     code = (f"from fcomp import config\nfrom fcomp.runner import sweep\n"
             f"exp = config.load({str(small_config)!r})\n"
             f"s = sweep(exp, {str(tmp_path)!r}, jobs=2, backend={backend!r}, "
