@@ -92,28 +92,31 @@ def row_label(key: tuple, layout: TableLayout) -> str:
     return ", ".join(([label] if label else []) + rest)
 
 
-def _published(pub: pd.DataFrame | None, parts: dict, column: float, metric: str) -> float:
-    """The published value of a cell (pub in the long form of fcomp.paper.published)."""
-    if pub is None or CASE not in parts:
-        return math.nan
-    sel = (pub["case"] == parts[CASE]) & (pub["metric"] == metric)
-    sel &= (pub["delay"] - column).abs() < 1e-9
-    if parts.get("observer.k") is not None and parts[CASE] not in NO_OBSERVER_CASES:
-        sel &= (pub["k"] - float(parts["observer.k"])).abs() < 1e-9
-    hit = pub[sel]
-    return float(hit["value"].iloc[0]) if len(hit) else math.nan
+def _published_index(pub: pd.DataFrame | None) -> dict[tuple, tuple[float, str]] | None:
+    """The published table (the long form of fcomp.paper.published) as (case, metric,
+    T_d, k) -> (value, footnote marker); k is None in the rows without an observer, and
+    each (case, metric, T_d, None) also stands for the first row of any k."""
+    if pub is None:
+        return None
+    index: dict[tuple, tuple[float, str]] = {}
+    for rec in pub.to_dict("records"):
+        mark = rec.get("marker")
+        entry = (float(rec["value"]), mark if isinstance(mark, str) else "")
+        key = (rec["case"], rec["metric"], round(float(rec["delay"]), 9))
+        k = rec["k"]
+        if not (isinstance(k, float) and math.isnan(k)):
+            index.setdefault(key + (round(float(k), 9),), entry)
+        index.setdefault(key + (None,), entry)
+    return index
 
 
-def _marker(pub: pd.DataFrame | None, parts: dict, column: float, metric: str) -> str:
-    if pub is None or CASE not in parts or "marker" not in pub:
-        return ""
-    sel = (pub["case"] == parts[CASE]) & (pub["metric"] == metric)
-    sel &= (pub["delay"] - column).abs() < 1e-9
-    if parts.get("observer.k") is not None and parts[CASE] not in NO_OBSERVER_CASES:
-        sel &= (pub["k"] - float(parts["observer.k"])).abs() < 1e-9
-    hit = pub[sel]
-    mark = hit["marker"].iloc[0] if len(hit) else ""
-    return mark if isinstance(mark, str) else ""
+def _published(index: dict | None, parts: dict, column: float, metric: str) -> tuple[float, str]:
+    """(published value, footnote marker) of a cell; (NaN, "") where the paper has none."""
+    if index is None or CASE not in parts:
+        return math.nan, ""
+    k = parts.get("observer.k")
+    k = None if k is None or parts[CASE] in NO_OBSERVER_CASES else round(float(k), 9)
+    return index.get((parts[CASE], metric, round(float(column), 9), k), (math.nan, ""))
 
 
 def cells(df: pd.DataFrame, layout: TableLayout, pub: pd.DataFrame | None = None) -> pd.DataFrame:
@@ -124,20 +127,21 @@ def cells(df: pd.DataFrame, layout: TableLayout, pub: pd.DataFrame | None = None
     import pandas as pd
 
     out = []
+    index = _published_index(pub)
     for _, run in df.iterrows():
         key = _row_key(run, layout)
         parts = dict(zip(layout.rows, key))
         column = float(run[layout.columns])
         for metric in layout.metrics:
             ours = float(run[metric])
-            paper = _published(pub, parts, column, metric)
+            paper, marker = _published(index, parts, column, metric)
             diff = ours - paper if not (math.isnan(paper) or math.isnan(ours)) else math.nan
             out.append({
                 "row": row_label(key, layout), **parts, "column": column, "metric": metric,
                 "ours": ours, "paper": paper, "diff": diff, "status": run["status"],
                 "within": (abs(diff) <= TOLERANCE.get(metric, 0.0)
                            if not math.isnan(diff) else False),
-                "marker": _marker(pub, parts, column, metric),
+                "marker": marker,
                 # value at h/2 - value at h (fcomp.stepcheck), NaN when not checked
                 "step_diff": float(run.get(metric + STEP_SUFFIX, math.nan)),
                 "N": _norm(run.get("predictor.N")),
