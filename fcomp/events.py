@@ -145,7 +145,8 @@ def rhs_modes(t, t_held, y, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc, d, s, q):
 @njit
 def measure_at(t, y, p, ht, hv, hdr, hdl, first, last, cap, cur, init, nx, nv):
     """Delayed signals at time t from the delay line (eq. 18): (x_o, v_o, v_m and x_m2
-    through the assumed delay, dv_o/dt); cur holds the two search cursors (true and assumed
+    through the assumed delay, dv_o/dt; 0 without a delay, where rhs_modes takes the
+    mass's own rate); cur holds the two search cursors (true and assumed
     delay) and is moved in place. Before t = T_d the line holds its initial values."""
     interp = HERMITE  # the method's own dense output, whatever measurement.interp says
     dv_o = 0.0

@@ -90,9 +90,10 @@ CHOICES = {
 MAX_PREDICTOR_ORDER = 4
 
 #: How a run ended, as the kernel returns it.
-STATUS = {"ok": 0, "diverged": 1, "chattering": 2, "interrupted": 3}  # chattering: rk4_events stopped a run
-# whose switching instants accumulate (more than fcomp.events.MAX_EVENTS_PER_STEP in one step);
-# interrupted: the caller asked the kernel to stop (fcomp.simulate raises KeyboardInterrupt)
+#: chattering: rk4_events stopped a run whose switching instants accumulate (more than
+#: fcomp.events.MAX_EVENTS_PER_STEP in one step); interrupted: the caller asked the kernel
+#: to stop (fcomp.simulate raises KeyboardInterrupt).
+STATUS = {"ok": 0, "diverged": 1, "chattering": 2, "interrupted": 3}
 STATUS_NAMES = {code: name for name, code in STATUS.items()}
 
 #: The step-response metrics of a run (fcomp.metrics computes them), by column name.

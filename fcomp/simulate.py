@@ -60,13 +60,18 @@ STOPPABLE_STEPS = 50_000
 STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM, signal.SIGHUP})
 
 
+def stop_flag() -> np.ndarray:
+    """A kernel's stop flag, not set: one int8 that :func:`stoppable` sets to 1."""
+    return np.zeros(1, dtype=np.int8)
+
+
 def _run_kernel(run, args: tuple, steps: int):
     """``run(*args, stop)``, a kernel entry point (fcomp.kernel, fcomp.events): in the main
     thread, on a run of ``steps`` >= STOPPABLE_STEPS, a signal that Python handles (Ctrl-C,
     or SIGTERM under the CLI) stops the kernel within one check of its stop flag and the
     signal's handler then runs as usual (KeyboardInterrupt); a kernel stopped for a
     handler that does not raise raises KeyboardInterrupt here."""
-    stop = np.zeros(1, dtype=np.int8)
+    stop = stop_flag()
     with stoppable(stop, steps >= STOPPABLE_STEPS):
         out = run(*args, stop)
     if int(out[1]) == STATUS["interrupted"]:

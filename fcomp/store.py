@@ -306,7 +306,7 @@ def _written_row(path: Path, schema: pa.Schema | None) -> tuple[pa.Schema, dict]
         return None
     if not same or (schema is not None and _schema_problem(written, schema) is not None):
         return None
-    return written, dict(row)
+    return written, row
 
 
 def _run_table(row: dict[str, Any]) -> pa.Table:
@@ -413,15 +413,13 @@ def read_runs(out: Path, hashes: set[str] | None = None,
     for f in files:
         schema = None if expected is None else expected[f.stem]
         written = _written_row(f, schema)
+        if written is None:
+            # an unreadable or foreign file is a run to redo, not a row
+            table = _read_run_file(f, None, schema)
+            written = None if table is None else (table.schema, table.to_pylist()[0])
         if written is not None:
             rows.append(written[1])
             floats.update(fl.name for fl in written[0] if pa.types.is_floating(fl.type))
-            continue
-        # an unreadable or foreign file is a run to redo, not a row
-        table = _read_run_file(f, None, schema)
-        if table is not None:
-            rows.extend(table.to_pylist())
-            floats.update(fl.name for fl in table.schema if pa.types.is_floating(fl.type))
     return pd.DataFrame(rows).astype({name: float for name in floats})
 
 

@@ -156,8 +156,10 @@ def cells(df: pd.DataFrame, layout: TableLayout, pub: pd.DataFrame | None = None
 def wide(long: pd.DataFrame, layout: TableLayout, with_paper: bool) -> pd.DataFrame:
     """Wide form: a row per table row, a column ``metric@value`` per metric and column
     value (with ``:paper`` and ``:diff`` beside each when ``with_paper``)."""
+    import pandas as pd
+
     if long.empty:
-        return long.iloc[:0, :0]
+        return pd.DataFrame()
     long = long.assign(cell=long["metric"] + "@" + long["column"].map(lambda v: f"{v:g}"))
     rows = list(dict.fromkeys(long["row"]))
     cols = []

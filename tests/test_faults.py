@@ -510,23 +510,18 @@ def test_two_concurrent_sweeps_compute_each_run_once(tmp_path):
     assert list(df["status"]) == ["ok"] * 4 and df["run_hash"].is_unique
 
 
-
 @pytest.mark.parametrize("method", ["rk4", "rk4_events"])
 def test_a_set_stop_flag_stops_the_kernel_at_once(method):
     """The kernels' stop flag (fcomp.simulate.stoppable sets it on Ctrl-C): set before the
     run, the kernel returns at its first step, status interrupted, nothing logged."""
-    import numpy as np
-
-    from fcomp import kernel
-    from fcomp.events import simulate_events_kernel
-    from fcomp.packing import NLOG, initial_state, log_rows, pack
     from fcomp.params import make_params
     from fcomp.registry import STATUS
+    from fcomp.simulate import kernel_call, stop_flag
 
-    p = make_params({"solver.method": method, "solver.step": 1e-3})
-    kp = pack(p)
-    run = simulate_events_kernel if method == "rk4_events" else kernel.simulate_kernel
-    out = run(kp, initial_state(p), np.empty((log_rows(kp), NLOG)), np.ones(1, dtype=np.int8))
+    run, args = kernel_call(make_params({"solver.method": method, "solver.step": 1e-3}))
+    stop = stop_flag()
+    stop[0] = 1
+    out = run(*args, stop)
     assert (out[0], out[1], out[2]) == (0, STATUS["interrupted"], 0.0)
 
 

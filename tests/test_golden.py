@@ -31,4 +31,3 @@ def test_kernel_reproduces_golden_log_bit_for_bit(name):
     assert log.shape == expected.shape
     differ = ~((log == expected) | (np.isnan(log) & np.isnan(expected)))
     assert not differ.any(), f"{differ.sum()} values differ, first at row/col {np.argwhere(differ)[0]}"
-

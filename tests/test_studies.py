@@ -80,14 +80,14 @@ CASES = [
     ("printed", "table3", "stable", ("delay",), "the margin at k = 1 rises from T_d = 0.2 "
      "to 0.3 for every predictor (0.44-0.67 to 0.66-1.3; docs/studies.md, section 4)"),
     # with the projection the margins are where the event-located method stops because the
-    # compensation's switches accumulate (status chattering), high in N and not ordered
+    # projection's switches accumulate (status chattering), high in N and not ordered
     ("projection", "table2", "stable", ("k", "delay"), "with the projection the margin is "
-     "where the compensation's switches accumulate (N 379-991 in 11 cells, >= 1000 in the "
+     "where the projection's switches accumulate (N 379-991 in 11 cells, >= 1000 in the "
      "others) and is higher at the larger gain or delay in 5 of 17 pairs (Euler's from "
      "T_d = 0.1 to 0.2, Heun's and the 2nd-order Pade inverse at T_d = 0.2; "
      "docs/studies.md, section 4)"),
     ("projection", "table3", "stable", ("k", "delay"), "with the projection the margin is "
-     "where the compensation's switches accumulate (N 730-939 in 5 cells, >= 1000 in the "
+     "where the projection's switches accumulate (N 730-939 in 5 cells, >= 1000 in the "
      "others) and is higher at the larger gain or delay in 3 of 10 pairs (Heun's and the "
      "2nd-order Pade inverse at T_d = 0.2; docs/studies.md, section 4)"),
 ]
@@ -104,7 +104,7 @@ def test_larger_gain_or_delay_needs_no_larger_filter_N(variant, table, objective
     assert not violations, "\n".join(violations)
 
 
-@pytest.mark.xfail(strict=True, reason="under rk4_events the compensation's switches "
+@pytest.mark.xfail(strict=True, reason="under rk4_events the projection's switches "
                    "accumulate (status chattering) above N = 379-991 in 11 cells of Table 2 "
                    "and 730-939 in 5 cells of Table 3; no run diverges (docs/studies.md, "
                    "section 4)")
