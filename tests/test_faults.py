@@ -290,7 +290,8 @@ def test_sigint_during_a_run_keeps_outputs_whole(tmp_path):
     """Once the interrupt reaches Python, `fcomp run` says so in one line, exits 130 and
     writes no output file."""
     series = tmp_path / "series.parquet"
-    proc = popen("run", "--set", "friction.model=lugre", "--set", "solver.step=1e-6",
+    # 2e7 steps, about 5 s of kernel: still running after 2 s of CPU on a faster machine
+    proc = popen("run", "--set", "friction.model=lugre", "--set", "solver.step=2e-7",
                  "--set", "solver.horizon=4", "--timeseries", series, start_new_session=True)
     _wait_running(proc, 2.0)
     os.killpg(proc.pid, signal.SIGINT)
@@ -319,7 +320,7 @@ def test_sigint_stops_a_long_run_within_two_seconds(tmp_path, command):
 
 def _interrupted_dask_sweep(tmp_path) -> tuple[int, str]:
     pytest.importorskip("dask.distributed")
-    cfg = _write(tmp_path, LONG.replace("1e-6", "1e-5"))
+    cfg = _write(tmp_path, LONG)  # runs of seconds: still computing after 4 s of worker CPU
     out = tmp_path / "out"
     proc = popen("sweep", cfg, "--out", out, "--backend", "dask", "--jobs", "2", "--quiet",
                  start_new_session=True)
@@ -414,14 +415,17 @@ def test_a_worker_killed_twice_is_an_error_row(tmp_path):
 
 
 def test_a_worker_killed_once_is_retried(tmp_path):
-    cfg = _write(tmp_path, LONG.replace("1e-6", "1e-5"))
+    """Runs of about 4 s of kernel; the worker is killed once it has burnt 3 s of CPU (about
+    1.5 s of start and 1.5 s into its run), so its run is in flight."""
+    cfg = _write(tmp_path, LONG.replace("1e-6", "2e-6"))
     ref = tmp_path / "ref"
     assert fcomp("sweep", cfg, "--out", ref, "--quiet", timeout=180).returncode == 0
     out = tmp_path / "out"
     proc = popen("sweep", cfg, "--out", out, "--jobs", "2", "--backend", "loky", "--quiet")
     assert wait_for(lambda: len(workers_of(proc.pid)) >= 2, 60)
-    time.sleep(1.0)
-    workers_of(proc.pid)[0].kill()
+    victim = workers_of(proc.pid)[0]
+    assert wait_for(lambda: sum(victim.cpu_times()[:2]) >= 3.0, 60)
+    victim.kill()
     _, err = proc.communicate(timeout=180)
     assert proc.returncode == 0, err
     pd.testing.assert_frame_equal(metrics(out, "long"), metrics(ref, "long"))
@@ -525,13 +529,15 @@ def test_a_set_stop_flag_stops_the_kernel_at_once(method):
     assert (out[0], out[1], out[2]) == (0, STATUS["interrupted"], 0.0)
 
 
-@pytest.mark.parametrize("method, step", [("rk4", 1e-6), ("rk4_events", 1e-5)])
+@pytest.mark.parametrize("method, step", [("rk4", 2e-7), ("rk4_events", 1e-6)])
 def test_sigint_stops_simulate_in_this_process(method, step):
-    """Ctrl-C during a long simulate() call (4 s of LuGre at a tiny step: seconds of kernel)
-    raises KeyboardInterrupt within a fraction of a second; a wakeup fd set before (as an
-    event loop sets one) is restored and gets the signal's byte."""
+    """Ctrl-C during a long simulate() call (4 s of LuGre at a tiny step: about 5 s of kernel
+    on the development machine, so still several times the 0.5 s before the signal on a
+    faster one) raises KeyboardInterrupt within a fraction of a second; a wakeup fd set
+    before (as an event loop sets one) is restored and gets the signal's byte. The signal
+    comes from another process, as a terminal's does: a thread of this one would need the
+    GIL to send it."""
     import socket
-    import threading
 
     from fcomp import simulate
 
@@ -541,17 +547,21 @@ def test_sigint_stops_simulate_in_this_process(method, step):
     params = {"friction.model": "lugre", "solver.method": method, "solver.step": step,
               "solver.horizon": 4.0}
     simulate({**params, "solver.horizon": 0.01})  # compiled or loaded before timing
-    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
     start = time.perf_counter()
-    timer.start()
+    killer = subprocess.Popen(["sh", "-c", f"sleep 0.5; kill -INT {os.getpid()}"])
     try:
-        with pytest.raises(KeyboardInterrupt):
+        try:
             simulate(params)
+            raised = False
+        except KeyboardInterrupt:
+            raised = True
         elapsed = time.perf_counter() - start
+        assert raised, f"simulate() returned after {elapsed:.2f} s without KeyboardInterrupt"
         assert signal.set_wakeup_fd(w.fileno()) == w.fileno()  # ours is back
         assert r.recv(16) == bytes([signal.SIGINT])
     finally:
-        timer.cancel()
+        killer.kill()
+        killer.wait()
         signal.set_wakeup_fd(previous)
         r.close()
         w.close()
