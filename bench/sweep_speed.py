@@ -21,7 +21,13 @@ Overheads:
   times, minus one (dispatch, the last runs' load imbalance, merging the tables).
 - the response file in the format fcomp writes against the one it wrote before (zstd with
   dictionaries and statistics), on a Table 2 response: time and size.
-The metrics of 1 and 2 workers are compared bit for bit. Writes bench/results/sweep_speed.json.
+The metrics of 1 and 2 workers are compared bit for bit.
+The machine's own ceiling, on table2 and table3: the sweep's simulate() calls, one after the
+other, in a process of their own (nothing of a sweep: no workers, files or merge), once
+alone and once as two such processes at the same moment; ceiling = the two alone times'
+sum over the pair's longer wall time. It is what 2 cores give a perfectly parallel job of
+that length here, against which a sweep's speed-up on 2 workers is measured.
+Writes bench/results/sweep_speed.json.
 """
 
 from __future__ import annotations
@@ -36,6 +42,10 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+#: The sweeps whose ceiling is measured, and their configs.
+CEILING_CONFIGS = {"table2": "table2.toml", "table3": "table3.toml"}
 
 
 def experiments() -> dict:
@@ -148,6 +158,32 @@ def response_formats(exp, reps: int = 30) -> dict[str, dict[str, float]]:
     return out
 
 
+#: One process of the ceiling: loads the config, runs one simulate() (untimed: the kernel
+#: loaded), waits for the given moment, then times every run's simulate() and prints it.
+CEILING_SCRIPT = """
+import sys, time
+from pathlib import Path
+from fcomp import config
+from fcomp.simulate import simulate
+params = [r.params for r in config.load(Path(sys.argv[1])).runs]
+simulate(params[0])
+time.sleep(max(0.0, float(sys.argv[2]) - time.time()))
+t0 = time.perf_counter()
+for p in params:
+    simulate(p)
+print(time.perf_counter() - t0)
+"""
+
+
+def ceiling_walls(config: Path, processes: int) -> list[float]:
+    """Wall times of ``processes`` ceiling processes that start their timed loops at once."""
+    go = time.time() + 6.0  # after every process has imported fcomp and loaded the kernel
+    procs = [subprocess.Popen([sys.executable, "-c", CEILING_SCRIPT, str(config), str(go)],
+                              cwd=ROOT, stdout=subprocess.PIPE, text=True)
+             for _ in range(processes)]
+    return [float(p.communicate()[0]) for p in procs]
+
+
 def report_time(results: Path) -> float:
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "fcomp.cli", "report", str(results)], check=True,
@@ -161,11 +197,13 @@ def markdown(d: dict) -> str:
     label = {"table2": "table2 (Coulomb, rk4_events 1e-3)",
              "table3": "table3 (LuGre, rk4_events 2.5e-4)",
              "table3_exp": "table3_exp (LuGre, rk4_lugre_exp 5e-4)"}
-    L = ["| sweep | runs | 1 worker [s] | 2 workers [s] | speed-up | overhead on 2 workers "
-         "| per-run overhead | metrics 1 = 2 workers |", "|---|---|---|---|---|---|---|---|"]
+    L = ["| sweep | runs | 1 worker [s] | 2 workers [s] | speed-up | the machine's ceiling "
+         "| overhead on 2 workers | per-run overhead | metrics 1 = 2 workers |",
+         "|---|---|---|---|---|---|---|---|---|"]
     for name, r in sw.items():
+        ceil = f"{r['ceiling']:.2f}x" if "ceiling" in r else "-"
         L.append(f"| {label.get(name, name)} | {r['runs']} | {r['median_1']:.2f} | "
-                 f"{r['median_2']:.2f} | {r['median_1'] / r['median_2']:.2f}x | "
+                 f"{r['median_2']:.2f} | {r['median_1'] / r['median_2']:.2f}x | {ceil} | "
                  f"{r['overhead_pct']:.1f} % | {r['per_run_overhead_pct']:.1f} % | "
                  f"{'bit-identical' if r['identical'] else 'DIFFERENT'} |")
     t3, t3e = sw["table3"], sw["table3_exp"]
@@ -173,6 +211,18 @@ def markdown(d: dict) -> str:
           f"workers (target < 30 s), {t3['median_1'] / t3['median_2']:.2f}x less than on 1 "
           f"(target >= 1.8x); with the exponential bristle step {t3e['median_2']:.2f} s, "
           f"{d['table3_exp_speedup_2_workers']:.1f}x faster (target >= 5x)."]
+    if "ceiling" in sw["table2"]:
+        t2 = sw["table2"]
+        L.append(f"- The machine's ceiling: two processes that only call simulate() for a "
+                 f"sweep's runs, started at once, take {statistics.median(t2['ceiling_pair_s']):.2f} s "
+                 f"on Table 2 where one after the other they take "
+                 f"{statistics.median(t2['ceiling_alone_s']):.2f} s: 2 cores give a perfectly "
+                 f"parallel job of this length {t2['ceiling']:.2f}x here "
+                 f"({t3['ceiling']:.2f}x on Table 3), so the issue's 1.8x on Table 2 is "
+                 f"{'within' if t2['ceiling'] >= 1.8 else 'beyond'} what this machine gives. "
+                 f"The sweeps reach {t2['median_1'] / t2['median_2'] / t2['ceiling']:.0%} "
+                 f"(Table 2) and {t3['median_1'] / t3['median_2'] / t3['ceiling']:.0%} "
+                 f"(Table 3) of it.")
     if "per_run_ms_table2" in d:
         p, f = d["per_run_ms_table2"], d["response_file"]
         L.append(f"- A Table 2 run, median ms: kernel {p['kernel']:.1f}, the rest of "
@@ -203,6 +253,7 @@ def main() -> None:
     wall = {(n, j): [] for n in exps for j in (1, 2)}
     busy = {(n, j): [] for n in exps for j in (1, 2)}
     identical = {}
+    ceiling = {n: {"alone": [], "pair": []} for n in CEILING_CONFIGS}
     per_run = {n: [] for n in exps}
     for _ in range(args.repeat):
         for name, exp in exps.items():
@@ -216,6 +267,11 @@ def main() -> None:
                 busy[name, jobs].append(k)
             same = frames[1].equals(frames[2])
             identical[name] = identical.get(name, True) and same
+            if name in CEILING_CONFIGS:
+                path = ROOT / "configs" / CEILING_CONFIGS[name]
+                ceiling[name]["alone"].append(sum(ceiling_walls(path, 1) +
+                                                  ceiling_walls(path, 1)))
+                ceiling[name]["pair"].append(max(ceiling_walls(path, 2)))
     out = {"repeat": args.repeat, "sweeps": {},
            "per_run_ms_table2": per_run_parts(exps["table2"]),
            "response_file": response_formats(exps["table2"])}
@@ -232,6 +288,14 @@ def main() -> None:
                                "kernel_sum_2": k2, "overhead_pct": over,
                                "per_run_overhead_pct": statistics.median(per_run[name]),
                                "identical": identical[name]}
+        if name in ceiling:
+            c = ceiling[name]
+            ratios = [a / b for a, b in zip(c["alone"], c["pair"])]
+            out["sweeps"][name].update(ceiling_alone_s=c["alone"], ceiling_pair_s=c["pair"],
+                                       ceiling=statistics.median(ratios))
+            print(f"  {name}: the machine's ceiling on 2 cores {statistics.median(ratios):.2f}x "
+                  f"(two alone {statistics.median(c['alone']):.2f} s, as a pair "
+                  f"{statistics.median(c['pair']):.2f} s)")
         print(f"| {name} | {len(exp.runs)} | {m1:.2f} | {m2:.2f} | {m1 / m2:.2f}x | "
               f"{over:.1f} % | {statistics.median(per_run[name]):.1f} % | {'yes' if identical[name] else 'NO'} |")
     r3 = out["sweeps"]["table3"]["median_2"] / out["sweeps"]["table3_exp"]["median_2"]
