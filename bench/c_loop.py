@@ -61,6 +61,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from fcomp import kernel, packing  # noqa: E402
+from fcomp.simulate import new_log  # noqa: E402
 from fcomp.packing import FIELDS, LOG_COLUMNS, NLOG, initial_state, log_rows, pack  # noqa: E402
 from fcomp.params import make_params  # noqa: E402
 from fcomp.registry import (CONTROLLER, DELAY_INTERP, FRICTION, G_FUNCTION, METHOD,  # noqa: E402
@@ -242,9 +243,15 @@ def numba_code(kp, y0) -> tuple[str, str]:
 
     fresh = numba.njit(cache=False, fastmath=False, error_model="numpy")(
         kernel.simulate_kernel.py_func)
-    fresh(kp, y0, np.empty((log_rows(kp), NLOG)))
+    fresh(kp, y0, new_log(log_rows(kp)))
     sig = fresh.signatures[0]
     return fresh.inspect_asm(sig), fresh.inspect_llvm(sig)
+
+
+def empty_log(impl: str, kp) -> np.ndarray:
+    """A log to fill: column-major for fcomp's kernel, as fcomp.simulate passes it;
+    row-major for the C loops, which write it so."""
+    return new_log(log_rows(kp)) if impl == "fcomp" else np.empty((log_rows(kp), NLOG))
 
 
 def fma_count(asm: str) -> int:
@@ -291,7 +298,8 @@ def main() -> None:
     for c in cases:
         c["logs"], c["ends"] = {}, {}
         for impl, run in c["runners"].items():
-            log = np.full((log_rows(c["kp"]), NLOG), np.nan)
+            log = empty_log(impl, c["kp"])
+            log.fill(np.nan)
             rows, status, t_fail = run(log)
             c["logs"][impl] = log[:rows]
             c["ends"][impl] = (int(rows), STATUS_NAMES[int(status)], float(t_fail))
@@ -318,7 +326,7 @@ def main() -> None:
     for _ in range(a.reps):
         for c in cases:
             for impl, run in c["runners"].items():
-                log = np.empty((log_rows(c["kp"]), NLOG))
+                log = empty_log(impl, c["kp"])
                 t0 = time.thread_time_ns()
                 run(log)
                 c["cpu_ns"][impl].append((time.thread_time_ns() - t0) / c["steps_done"])

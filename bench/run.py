@@ -67,7 +67,7 @@ def kernel_call(kernel, overrides):
     kp, y0 = pack(p), initial_state(p)
 
     def run():
-        log = np.empty((log_rows(kp), NLOG))
+        log = simulate.new_log(log_rows(kp))  # as fcomp.simulate passes it
         c0, w0 = time.thread_time(), time.perf_counter()
         kernel(kp, y0, log, np.zeros(1, dtype=np.int8))  # never stopped
         return time.perf_counter() - w0, time.thread_time() - c0, log
@@ -369,8 +369,9 @@ def render(res) -> str:
           f"({mem['maxrss_before_kb'] / 1024:.0f} MB already before the run: interpreter, "
           "NumPy, numba/LLVM, the loaded kernel); the run raises the resident set by "
           f"{(mem['rss_after'] - mem['rss_before']) / 1e6:.1f} MB; traced Python allocations"
-          f" peak at {mem['tracemalloc_peak'] / 1e6:.1f} MB (the log array and its column "
-          f"copies; {mem['result_bytes'] / 1e6:.1f} MB as returned). Inside the kernel the "
+          f" peak at {mem['tracemalloc_peak'] / 1e6:.1f} MB (the log array, whose columns "
+          f"the result keeps as views; {mem['result_bytes'] / 1e6:.1f} MB as returned). "
+          "Inside the kernel the "
           "only allocation is the delay ring buffer, 64 bytes per step of delay (0.6 MB "
           "here)."]
     if "install_warm_s" in cm:

@@ -141,11 +141,19 @@ def kernel_entry(p: SimParams):
     return kernel.simulate_kernel
 
 
+def new_log(rows: int) -> np.ndarray:
+    """An empty log of ``rows`` rows for a kernel to fill, column-major (Fortran order): each
+    column of LOG_COLUMNS is one contiguous block, which a result takes as it is, without a
+    copy. At least two rows, so that its numba type is always the Fortran-ordered array
+    (an array of one row is C-contiguous as well, and numba would compile for that type)."""
+    return np.empty((max(rows, 2), NLOG), order="F")
+
+
 def kernel_call(p: SimParams) -> tuple[Any, tuple]:
     """The kernel entry point of ``p``'s solver method and its arguments (the packed
     parameters, the initial state, the log to fill), all but the stop flag."""
     kp = pack(p)
-    return kernel_entry(p), (kp, initial_state(p), np.empty((log_rows(kp), NLOG)))
+    return kernel_entry(p), (kp, initial_state(p), new_log(log_rows(kp)))
 
 
 def simulate(params: SimParams | dict[str, Any] | None = None) -> SimResult:
@@ -161,5 +169,5 @@ def simulate(params: SimParams | dict[str, Any] | None = None) -> SimResult:
     wall = time.perf_counter() - start
     rows, status, t_fail = out[:3]
     n_events = int(out[3]) if len(out) > 3 else None
-    data = {name: log[:rows, j].copy() for j, name in enumerate(LOG_COLUMNS)}
+    data = {name: log[:rows, j] for j, name in enumerate(LOG_COLUMNS)}  # contiguous views
     return SimResult(p, data, STATUS_NAMES[int(status)], float(t_fail), wall, n_events=n_events)

@@ -34,14 +34,14 @@ def cached(method: str) -> bool:
         from numba import typeof
         from numba.core.typing.typeof import Purpose
 
-        from fcomp.packing import NLOG, NSTATE, pack
+        from fcomp.packing import NSTATE, pack
         from fcomp.params import make_params
-        from fcomp.simulate import kernel_entry, stop_flag
+        from fcomp.simulate import kernel_entry, new_log, stop_flag
 
         p = make_params({"solver.method": method, **WARM_RUN})
         run = kernel_entry(p)
         # the arguments of kernel_call's types, without calling compiled code to make them
-        args = (pack(p), np.zeros(NSTATE), np.empty((1, NLOG)), stop_flag())
+        args = (pack(p), np.zeros(NSTATE), new_log(1), stop_flag())
         types = tuple(typeof(a, Purpose.argument) for a in args)
         cache = run._cache
         name = cache._cache_file._load_index().get(
