@@ -354,7 +354,11 @@ def render(res) -> str:
         L.append("")
     cm = res["compile_memory"]
     mem = cm["memory"]
-    L += ["## 4. Compile time and memory", "",
+    L += ["## 4. Compile time and memory", ""]
+    if "date" in cm:  # measured again on its own (bench_compile_memory), after the rest
+        L += [f"Measured again on its own at {cm['date']} (load average "
+              f"{cm['load'][0]:.1f}), after a change of the log's layout.", ""]
+    L += [
           f"- Cold (empty NUMBA_CACHE_DIR): import {cm['cold']['import']:.2f} s, first "
           f"simulate() {cm['cold']['first_call']:.1f} s (numba compiles the kernel and "
           "writes its cache)"
