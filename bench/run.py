@@ -563,8 +563,9 @@ SCALING_NOTES = """
 - Wall time grows linearly with the number of runs; dask costs a second or two more per
   sweep (starting the cluster).
 - While runs stream in, the driver holds nothing of them: each result is written to
-  `runs/<hash>.parquet` as it arrives (a probe of the driver's RSS at runs 1, 100, 500 and
-  1,000 of a 1,000-run loky sweep read 308.7, 308.8, 308.9 and 308.9 MB). What grows is
+  `runs/<hash>.arrow` (`.parquet` when this was measured) as it arrives (a probe of the
+  driver's RSS at runs 1, 100, 500 and 1,000 of a 1,000-run loky sweep read 308.7, 308.8,
+  308.9 and 308.9 MB). What grows is
   the final merge, which builds the whole metrics table, about 20 MB per 1,000 runs. The
   first version kept one Arrow table per run file while merging, 94 MB per 1,000 runs;
   `store.read_runs` now turns each file into Python rows and drops it before the next.

@@ -393,7 +393,7 @@ def _step_check_rows(runs: Sequence[Run], target: Path) -> dict[str, dict[str, A
     """run_hash -> the stored row of its half-step run, measured under the same
     conventions, for the runs of ``runs`` that have one on disk (read under the lock)."""
     own = {r.run_hash for r in runs}
-    if not any(p.stem not in own for p in store.run_dir(target).glob("*.parquet")):
+    if not any(p.stem not in own for p in store.run_dir(target).glob(f"*{store.RUN_SUFFIX}")):
         return {}  # no file but the runs' own: no check to look for (halving costs ~1 ms)
     halves = {}
     for r in runs:

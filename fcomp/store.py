@@ -1,9 +1,13 @@
-"""Results on disk: per-run Parquet files as runs finish, merged into the sweep's tables.
+"""Results on disk: per-run files as runs finish, merged into the sweep's Parquet tables.
 
 Layout of ``OUT/<config name>/``:
 
-- ``runs/<hash>.parquet``: one row per finished run, written to a temporary name and renamed,
-  so a reader never sees half a file; a crash loses at most the runs still in flight.
+- ``runs/<hash>.arrow``: one row per finished run, an Arrow IPC file (a tenth of the cost of
+  a Parquet file of one row and 74 columns; pyarrow.ipc.open_file or pandas.read_feather
+  read it), written to a temporary name and renamed, so a reader never sees half a file; a
+  crash loses at most the runs still in flight. Rows of fcomp 0.1.1 and before were
+  ``runs/<hash>.parquet``: no sweep reads them (their runs are computed again), and
+  ``fcomp clean`` counts them as unreferenced.
 - ``responses/<hash>.parquet``: what the metrics need of each run that ended ok (x, x_o,
   r and e on the log grid, LZ4-compressed; fcomp.metrics.RESPONSE_COLUMNS), so that a
   change of the metric conventions re-measures runs instead of simulating them again.
@@ -57,6 +61,16 @@ def run_dir(out: Path) -> Path:
     return out / "runs"
 
 
+#: The suffix of a run's row file in runs/, and the suffix of the format before (Parquet).
+RUN_SUFFIX = ".arrow"
+FORMER_RUN_SUFFIX = ".parquet"
+
+
+def run_path(out: Path, run_hash: str) -> Path:
+    """The row file of run ``run_hash`` under ``out``."""
+    return run_dir(out) / f"{run_hash}{RUN_SUFFIX}"
+
+
 def response_dir(out: Path) -> Path:
     return out / "responses"
 
@@ -76,7 +90,7 @@ def run_states(out: Path, expected: Mapping[str, pa.Schema] | None = None
     responses = {p.stem for p in response_dir(out).glob("*.parquet")}
     series = {p.stem for p in (out / "timeseries").glob("*.parquet") if _footer_ok(p)}
     states: dict[str, dict[str, Any]] = {}
-    for p in d.glob("*.parquet"):
+    for p in d.glob(f"*{RUN_SUFFIX}"):
         if expected is not None and p.stem not in expected:
             continue
         table = _read_run_file(p, ["status", "metrics_hash"],
@@ -95,8 +109,8 @@ def run_states(out: Path, expected: Mapping[str, pa.Schema] | None = None
 def run_state(out: Path, run_hash: str, schema: pa.Schema) -> dict[str, Any] | None:
     """{"status", "metrics_hash", "timeseries"} of one run on disk if its file is what fcomp
     writes for it, else None (without a warning: another sweep may be writing it)."""
-    table = _read_run_file(run_dir(out) / f"{run_hash}.parquet", ["status", "metrics_hash"],
-                           schema, warn=False)
+    table = _read_run_file(run_path(out, run_hash), ["status", "metrics_hash"], schema,
+                           warn=False)
     if table is None:
         return None
     return {"status": table.column("status").to_pylist()[0],
@@ -142,16 +156,18 @@ def _read_run_file(path: Path, columns: list[str] | None, schema: pa.Schema | No
     gives (one row, its run_hash column equal to its name, ``schema`` unless None), else
     None with a RunFileWarning naming the file and what is wrong with it."""
     try:
-        f = pq.ParquetFile(path)
+        with open(path, "rb") as fh:  # read whole: the table must outlive the file
+            f = pa.ipc.open_file(pa.py_buffer(fh.read()))
         if schema is not None:
-            problem = _schema_problem(f.schema_arrow, schema)
-        elif "run_hash" not in f.schema_arrow.names:
+            problem = _schema_problem(f.schema, schema)
+        elif "run_hash" not in f.schema.names:
             problem = "has no run_hash column"
         else:
             problem = None
         if problem is None:
-            wanted = None if columns is None else list(dict.fromkeys([*columns, "run_hash"]))
-            table = f.read(columns=wanted)
+            table = f.read_all()
+            if columns is not None:
+                table = table.select(list(dict.fromkeys([*columns, "run_hash"])))
             held = table.column("run_hash").to_pylist()
             if len(held) != 1:
                 problem = f"holds {len(held)} rows, not one"
@@ -225,12 +241,16 @@ def _atomic_write(table: pa.Table, path: Path, **options: Any) -> None:
 
 
 def _small_write(table: pa.Table, path: Path, **options: Any) -> bytes:
-    """A small ``table`` (a run's row or response) as the Parquet file ``path``, encoded in
-    memory and written in one call: through a Python file object Arrow makes one call per
-    piece, which doubles the cost of a file of a few kB. Returns the file's bytes."""
+    """A small ``table`` (a run's response) as the Parquet file ``path``, encoded in memory
+    and written in one call: through a Python file object Arrow makes one call per piece,
+    which doubles the cost of a file of a few kB. Returns the file's bytes."""
     buffer = pa.BufferOutputStream()
     pq.write_table(table, buffer, **options)
-    data = buffer.getvalue().to_pybytes()
+    return _write_bytes(buffer.getvalue().to_pybytes(), path)
+
+
+def _write_bytes(data: bytes, path: Path) -> bytes:
+    """``data`` as the file ``path`` (:func:`atomic_file`), in one call; returns ``data``."""
     with atomic_file(path) as fh:
         fh.write(data)
     return data
@@ -271,13 +291,16 @@ def _to_table(df: pd.DataFrame, meta: dict[str, Any] | None = None) -> pa.Table:
 
 
 def write_run(out: Path, row: dict[str, Any]) -> None:
-    """Persist one finished run as ``runs/<hash>.parquet``.
-
-    One row of some 70 columns: uncompressed and without column statistics, which cost more
-    than they save on a file of one value per column."""
+    """Persist one finished run as ``runs/<hash>.arrow``: one row of some 70 columns as an
+    uncompressed Arrow IPC file, encoded in memory (0.2 ms, where a Parquet file of that row
+    takes 1.3-1.7 ms: Parquet's cost is per column, bench/sweep_speed.py) and written in
+    one call."""
     table = _run_table(row)
-    path = run_dir(out) / f"{row['run_hash']}.parquet"
-    data = _small_write(table, path, compression="none", write_statistics=False)
+    sink = pa.BufferOutputStream()
+    with pa.ipc.new_file(sink, table.schema) as writer:
+        writer.write_table(table)
+    path = run_path(out, row["run_hash"])
+    data = _write_bytes(sink.getvalue().to_pybytes(), path)
     while len(_WRITTEN) >= MAX_WRITTEN:  # the oldest first
         del _WRITTEN[next(iter(_WRITTEN))]
     _WRITTEN[path] = (data, table.schema, table.to_pylist()[0])
@@ -327,7 +350,7 @@ def _run_table(row: dict[str, Any]) -> pa.Table:
 def read_run(out: Path, run_hash: str, schema: pa.Schema | None = None) -> dict[str, Any] | None:
     """One persisted run's row (missing values as None), or None if it cannot be read or is
     not what fcomp writes for that run (with ``schema``: of that schema)."""
-    path = run_dir(out) / f"{run_hash}.parquet"
+    path = run_path(out, run_hash)
     written = _written_row(path, schema)
     if written is not None:
         return written[1]
@@ -403,7 +426,7 @@ def read_runs(out: Path, hashes: set[str] | None = None,
     Each file is read, turned into Python rows and dropped before the next: a thousand
     one-row Arrow tables held at once cost the driver about 100 MB, their rows about 20 MB
     (docs/performance.md, section 7). A missing number is NaN in its float column."""
-    files = sorted(run_dir(out).glob("*.parquet"))
+    files = sorted(run_dir(out).glob(f"*{RUN_SUFFIX}"))
     if hashes is not None:
         files = [f for f in files if f.stem in hashes]
     if expected is not None:
@@ -479,9 +502,12 @@ def read_table(path: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
 
 def unreferenced(out: Path, keep: set[str]) -> list[Path]:
     """The per-run files under ``out`` (fcomp.outdir.RUN_FOLDERS) of runs whose hash is
-    not in ``keep``: runs of an older config or fcomp version, which no sweep would reuse."""
-    return sorted(p for folder in RUN_FOLDERS for p in (out / folder).glob("*.parquet")
-                  if p.stem not in keep)
+    not in ``keep``: runs of an older config or fcomp version, which no sweep would reuse;
+    and every row file of the former format (runs/*.parquet), which no sweep reads."""
+    found = [p for folder in RUN_FOLDERS for p in (out / folder).glob("*.parquet")
+             if p.stem not in keep or folder == "runs"]
+    found += [p for p in run_dir(out).glob(f"*{RUN_SUFFIX}") if p.stem not in keep]
+    return sorted(found)
 
 
 def referenced(out: Path) -> set[str]:

@@ -22,7 +22,7 @@ Each search is a pure function of the objective values it has seen. The driver r
 every cell's search from the start with the values known so far; a search that needs a
 value not yet known stops with :class:`Pending`, and the points all cells wait for are run
 together as one batch through fcomp.runner.execute (in parallel, each evaluation persisted
-as ``runs/<hash>.parquet`` under the experiment's results, so an interrupted tuning resumes
+as ``runs/<hash>.arrow`` under the experiment's results, so an interrupted tuning resumes
 where it stopped and evaluations shared with a sweep are reused). The searches are
 deterministic, so the batching and the number of workers change nothing.
 """

@@ -195,7 +195,7 @@ def test_truncated_run_file_is_redone_and_timeseries_fill_in(small_config, tmp_p
     redoes the runs whose series are missing."""
     out = tmp_path / "res"
     assert runner.invoke(app, ["sweep", str(small_config), "--out", str(out), "--quiet"]).exit_code == 0
-    run_files = sorted((out / "small" / "runs").glob("*.parquet"))
+    run_files = sorted((out / "small" / "runs").glob("*.arrow"))
     run_files[0].write_bytes(b"")
     res = runner.invoke(app, ["sweep", str(small_config), "--out", str(out), "--quiet"])
     assert res.exit_code == 0 and "1 ran, 9 already done" in res.output, res.output

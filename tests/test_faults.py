@@ -23,6 +23,7 @@ from pathlib import Path
 import pandas as pd
 import psutil
 import pyarrow as pa
+import pyarrow.feather as feather
 import pyarrow.parquet as pq
 import pytest
 
@@ -142,25 +143,25 @@ def test_links_in_a_results_directory_are_not_followed(tmp_path):
 
     (out / "short" / "runs").unlink()
     assert fcomp("sweep", cfg, "--out", out, "--quiet").returncode == 0
-    first = sorted((out / "short" / "runs").glob("*.parquet"))[0]
-    shutil.copy(first, elsewhere / "outside.parquet")
+    first = sorted((out / "short" / "runs").glob("*.arrow"))[0]
+    shutil.copy(first, elsewhere / "outside.arrow")
     first.unlink()
-    first.symlink_to(elsewhere / "outside.parquet")
+    first.symlink_to(elsewhere / "outside.arrow")
     res = fcomp("sweep", cfg, "--out", out, "--quiet")
     assert res.returncode == 2 and first.name in one_line(res.stderr)
 
 
 def test_tampered_run_files_are_redone_with_a_warning(tmp_path):
-    """A run file copied over another and one replaced by a Parquet holding only a status
-    column do not count as done: both are redone (one warning line each) and the merged
-    table equals an untouched sweep's."""
+    """A run file copied over another and one replaced by an Arrow file holding only a
+    status column do not count as done: both are redone (one warning line each) and the
+    merged table equals an untouched sweep's."""
     cfg = _write(tmp_path, SHORT)
     out = tmp_path / "out"
     assert fcomp("sweep", cfg, "--out", out, "--quiet").returncode == 0
     expected = metrics(out, "short")
-    files = sorted((out / "short" / "runs").glob("*.parquet"))
+    files = sorted((out / "short" / "runs").glob("*.arrow"))
     shutil.copy(files[0], files[1])
-    pq.write_table(pa.table({"status": ["ok"]}), files[2])
+    feather.write_feather(pa.table({"status": ["ok"]}), files[2])
     res = fcomp("sweep", cfg, "--out", out, "--quiet")
     assert res.returncode == 0, res.stderr
     assert "2 ran, 2 already done" in res.stderr  # the summary is on stderr
@@ -482,7 +483,7 @@ def test_a_write_that_fails_mid_sweep_is_one_line_and_keeps_finished_runs(tmp_pa
     line = one_line(res.stderr)
     assert res.returncode == 2 and "responses" in line and "File too large" in line, line
     runs = sorted((out / "full" / "runs").glob("*"))
-    assert len(runs) == 2 and all(pq.read_table(f).num_rows == 1 for f in runs)
+    assert len(runs) == 2 and all(feather.read_table(f).num_rows == 1 for f in runs)
     assert not [p for p in (out / "full").rglob("*") if p.name.endswith(".tmp")]
     res = fcomp("sweep", cfg, "--out", out, "--quiet")
     assert res.returncode == 0 and "1 ran, 2 already done" in res.stderr

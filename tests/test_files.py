@@ -131,10 +131,45 @@ def test_a_merge_in_the_writing_process_reads_what_a_new_process_reads(small_con
     pd.testing.assert_frame_equal(cached, parsed)
     first = sorted(mine)[0]
     store.write_run(target, store.read_run(target, first.stem))
-    table = pq.read_table(first)  # another writer's file of the same size: other wall time
+    # another writer's file of the same size: another wall time
+    table = pa.ipc.open_file(pa.py_buffer(first.read_bytes())).read_all()
     table = table.set_column(table.schema.get_field_index("wall_time"), "wall_time",
                              pa.array([123.0]))
     size = first.stat().st_size
-    pq.write_table(table, first, compression="none", write_statistics=False)
+    with pa.OSFile(str(first), "wb") as sink, pa.ipc.new_file(sink, table.schema) as writer:
+        writer.write_table(table)
     assert first.stat().st_size == size
     assert store.read_runs(target).set_index("run_hash").loc[first.stem, "wall_time"] == 123.0
+
+
+def test_a_run_file_is_an_arrow_file_of_its_row_in_the_merged_table(small_config, tmp_path):
+    """Each runs/<hash>.arrow is an Arrow IPC file that pandas reads (read_feather): one
+    row, equal to that run's row of metrics.parquet."""
+    s = sweep(config.load(small_config), tmp_path, backend="sequential")
+    merged = pd.read_parquet(s.out / "metrics.parquet").set_index("run_hash")
+    files = sorted((s.out / "runs").glob("*.arrow"))
+    assert len(files) == len(merged) == 10
+    for f in files:
+        row = pd.read_feather(f)
+        assert len(row) == 1 and row["run_hash"][0] == f.stem
+        got, want = row.set_index("run_hash").iloc[0], merged.loc[f.stem]
+        for name in ("status", "settling_time", "rise_time", "observer.k"):
+            assert got[name] == want[name] or (pd.isna(got[name]) and pd.isna(want[name]))
+
+
+def test_a_row_of_the_former_parquet_format_is_computed_again_and_cleaned(small_config,
+                                                                          tmp_path):
+    """runs/<hash>.parquet, the row format of fcomp 0.1.1: no sweep reads it (its run is
+    computed again) and `fcomp clean` lists it, whatever its hash."""
+    exp = config.load(small_config)
+    s = sweep(exp, tmp_path, backend="sequential")
+    first = sorted((s.out / "runs").glob("*.arrow"))[0]
+    former = first.with_suffix(".parquet")
+    pq.write_table(pa.ipc.open_file(pa.py_buffer(first.read_bytes())).read_all(), former)
+    first.unlink()
+    assert sweep(exp, tmp_path, backend="sequential").ran == 1
+    assert first.exists()
+    assert store.unreferenced(s.out, store.referenced(s.out)) == [former]
+    res = runner.invoke(app, ["clean", str(tmp_path), "--delete"])
+    assert res.exit_code == 0, res.output
+    assert not former.exists() and first.exists()

@@ -9,7 +9,7 @@ import shutil
 import signal
 
 import pyarrow as pa
-import pyarrow.parquet as pq
+import pyarrow.feather as feather
 import pytest
 
 from fcomp import config, outdir, store
@@ -80,10 +80,10 @@ def test_links_inside_the_directory_are_allowed_and_links_out_refused(tmp_path):
     (out / "runs").mkdir(parents=True)
     (out / "elsewhere").mkdir()
     (out / "responses").symlink_to(out / "elsewhere")  # stays inside: allowed
-    (out / "runs" / "a.parquet").symlink_to(out / "elsewhere")
+    (out / "runs" / "a.arrow").symlink_to(out / "elsewhere")
     outdir.check_links(out)
-    (out / "runs" / "b.parquet").symlink_to(tmp_path)
-    with pytest.raises(OutputError, match="b.parquet.*outside"):
+    (out / "runs" / "b.arrow").symlink_to(tmp_path)
+    with pytest.raises(OutputError, match="b.arrow.*outside"):
         outdir.check_links(out)
 
 
@@ -104,12 +104,12 @@ def test_run_files_count_only_when_they_are_their_runs(small_config, tmp_path):
     exp = config.load(small_config)
     s = sweep(exp, tmp_path, jobs=1)
     schemas = {r.run_hash: run_schema(r) for r in exp.runs}
-    files = sorted((s.out / "runs").glob("*.parquet"))
+    files = sorted((s.out / "runs").glob("*.arrow"))
     shutil.copy(files[0], files[1])
-    pq.write_table(pa.table({"status": ["ok"]}), files[2])
-    t = pq.read_table(files[3])
+    feather.write_feather(pa.table({"status": ["ok"]}), files[2])
+    t = feather.read_table(files[3])
     i = t.schema.get_field_index("observer.k")
-    pq.write_table(t.set_column(i, "observer.k", pa.array(["1"])), files[3])
+    feather.write_feather(t.set_column(i, "observer.k", pa.array(["1"])), files[3])
     with pytest.warns(RunFileWarning) as caught:
         states = store.run_states(s.out, schemas)
     assert set(states) == set(schemas) - {f.stem for f in files[1:4]}

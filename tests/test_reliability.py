@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pandas as pd
-import pyarrow.parquet as pq
+import pyarrow.feather as feather
 import pytest
 
 from fcomp import store
@@ -64,7 +64,7 @@ def test_interrupt_then_resume_equals_uninterrupted(reference_run, tmp_path, sig
                             start_new_session=True)
     runs = out / "long" / "runs"
     deadline = time.time() + 120
-    while time.time() < deadline and len(list(runs.glob("*.parquet"))) < 3:
+    while time.time() < deadline and len(list(runs.glob("*.arrow"))) < 3:
         time.sleep(0.05)
     if sig == signal.SIGKILL:  # kill -9 of the whole job: the driver and its loky workers
         os.killpg(proc.pid, signal.SIGKILL)
@@ -73,10 +73,10 @@ def test_interrupt_then_resume_equals_uninterrupted(reference_run, tmp_path, sig
     proc.communicate(timeout=60)
     if sig != signal.SIGKILL:
         assert proc.returncode == 130
-    finished = list(runs.glob("*.parquet"))
+    finished = list(runs.glob("*.arrow"))
     assert 3 <= len(finished) < 18
     for f in finished:  # every persisted run is a complete, readable file
-        assert pq.read_table(f).num_rows == 1
+        assert feather.read_table(f).num_rows == 1
     assert not (out / "long" / "metrics.parquet").exists()  # no table from a partial sweep
     res = subprocess.run(_fcomp("sweep", str(cfg), "--out", str(out), "--quiet"),
                          capture_output=True, text=True)

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pandas as pd
+import pyarrow.feather as feather
 import pyarrow.parquet as pq
 import pytest
 from scipy import signal
@@ -194,11 +195,11 @@ def test_unreachable_scheduler_leaves_no_new_directories(small_config, tmp_path,
 
 def test_run_files_store_missing_metrics_as_null(small_config, tmp_path):
     """NaN metrics are nulls in the per-run files, as pandas writes them, so that any
-    Parquet reader sees a missing value."""
+    Arrow reader sees a missing value."""
     exp = config.load(small_config)
     s = sweep(exp, tmp_path / "out", backend="sequential")
-    t_fail_nulls = [pq.read_table(f).column("t_fail").null_count
-                    for f in sorted((s.out / "runs").glob("*.parquet"))]
+    t_fail_nulls = [feather.read_table(f).column("t_fail").null_count
+                    for f in sorted((s.out / "runs").glob("*.arrow"))]
     assert t_fail_nulls == [1] * 10  # no run failed, so no failure time
 
 

@@ -162,4 +162,4 @@ def test_a_sweep_without_responses_keeps_none(tmp_path):
     exp = _sampled({"friction.Fc": {"uniform": [3.0, 5.0]}}, 2)
     s = sweep(exp, tmp_path, jobs=1, responses=False)
     assert s.ran == 2 and not (s.out / "responses").exists()
-    assert len(list((s.out / "runs").glob("*.parquet"))) == 2
+    assert len(list((s.out / "runs").glob("*.arrow"))) == 2

@@ -112,10 +112,10 @@ def test_single_applies_overrides_only_where_they_match():
 def test_clean_lists_then_removes_only_unreferenced_runs(small_config, tmp_path):
     out = tmp_path / "res"
     assert _sweep(str(small_config), "--out", str(out), "-q").exit_code == 0
-    first = {p.stem for p in (out / "small" / "runs").glob("*.parquet")}
+    first = {p.stem for p in (out / "small" / "runs").glob("*.arrow")}
     assert _sweep(str(small_config), "--out", str(out), "-q", "--set", "controller.Kv=21",
                   "--only", "case=no_friction").exit_code == 0
-    second = {p.stem for p in (out / "small" / "runs").glob("*.parquet")} - first
+    second = {p.stem for p in (out / "small" / "runs").glob("*.arrow")} - first
     listed = runner.invoke(app, ["clean", str(out)])
     assert listed.exit_code == 0
     files = [Path(line) for line in listed.stdout.splitlines()]
@@ -125,7 +125,7 @@ def test_clean_lists_then_removes_only_unreferenced_runs(small_config, tmp_path)
     assert kept.stdout == "" and "0 files" in kept.stderr
     removed = runner.invoke(app, ["clean", str(out), "--delete"])
     assert removed.exit_code == 0 and not any(f.exists() for f in files)
-    assert {p.stem for p in (out / "small" / "runs").glob("*.parquet")} == second
+    assert {p.stem for p in (out / "small" / "runs").glob("*.arrow")} == second
 
 
 def test_progress_is_on_stderr_plain_when_not_a_terminal(small_config, tmp_path):
