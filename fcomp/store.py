@@ -303,7 +303,8 @@ def write_run(out: Path, row: dict[str, Any]) -> None:
     data = _write_bytes(sink.getvalue().to_pybytes(), path)
     while len(_WRITTEN) >= MAX_WRITTEN:  # the oldest first
         del _WRITTEN[next(iter(_WRITTEN))]
-    _WRITTEN[path] = (data, table.schema, table.to_pylist()[0])
+    # the row as a reader gets it: missing values None, as _run_table stored them
+    _WRITTEN[path] = (data, table.schema, _missing_to_null(row))
 
 
 #: Run files this process wrote and has not read back since: path -> (the file's bytes, its

@@ -173,3 +173,25 @@ def test_a_row_of_the_former_parquet_format_is_computed_again_and_cleaned(small_
     res = runner.invoke(app, ["clean", str(tmp_path), "--delete"])
     assert res.exit_code == 0, res.output
     assert not former.exists() and first.exists()
+
+
+@pytest.mark.parametrize("name", ["table2", "table3"])
+def test_a_row_kept_in_memory_equals_its_file_read_back(name, tmp_path):
+    """What a merge takes from memory (store._WRITTEN) equals the file's row as Arrow reads
+    it back, value for value, on a run of each paper table (their rows hold text, bools,
+    missing values and NumPy floats from the metrics)."""
+    from fcomp.metrics import result_metrics
+    from fcomp.simulate import simulate
+    from fcomp.task import make_row
+
+    run = config.load(ROOT / "configs" / f"{name}.toml").runs[5]
+    result = simulate(run.params)
+    row = make_row(run, result_metrics(result, run.metrics), result.status, "",
+                   result.t_fail, 0.0)
+    store.write_run(tmp_path, row)
+    path = store.run_path(tmp_path, run.run_hash)
+    kept = store._WRITTEN.pop(path)[2]
+    parsed = pa.ipc.open_file(pa.py_buffer(path.read_bytes())).read_all().to_pylist()[0]
+    assert kept == parsed
+    assert {k: type(v) for k, v in parsed.items()} == \
+        {k: float if isinstance(v, float) else type(v) for k, v in kept.items()}
