@@ -497,6 +497,18 @@ def sweep_sections() -> list[str]:
               f"From `python bench/sweep_speed.py --repeat {d['repeat']}` "
               "(bench/results/sweep_speed.json).", textwrap.dedent(SWEEP_INTRO).strip(), "",
               sweep_speed.markdown(d), textwrap.dedent(SWEEP_NOTES).strip(), ""]
+    cost = ROOT / "bench" / "results" / "run_cost_ab.json"
+    if cost.exists():
+        import run_cost_ab
+
+        d = json.loads(cost.read_text())
+        L += ["### A run's cost outside the kernel, against the code before", "",
+              f"From `python bench/run_cost_ab.py --other <checkout of {d['other']}>` "
+              f"(bench/results/run_cost_ab.json): {d['reps']} fresh processes per checkout, "
+              f"alternating, each taking {d['runs']} Table 2 runs one after the other "
+              "(medians). "
+              f"{d['other']} is the code before issue 15's work on short runs.", "",
+              run_cost_ab.markdown(d), "", textwrap.dedent(COST_NOTES).strip(), ""]
     scaling = [ROOT / "bench" / "results" / f"sweep_scaling_{b}.json" for b in ("loky", "dask")]
     scaling = [json.loads(p.read_text()) for p in scaling if p.exists()]
     if scaling:
@@ -539,16 +551,27 @@ SWEEP_NOTES = """
 - Each worker loads the compiled kernel from numba's cache once; a driver whose kernels
   are not in the cache compiles them first (`runner.warm_up`), so that two workers never
   compile at once, and otherwise leaves them to the workers (`warm.cached`).
-- The driver's part of a run is its two files. Written as in issue 15's change they cost
-  a few ms (the response LZ4 and byte-stream-split, the row from its cached schema and
-  uncompressed, each file encoded in memory and written in one call) against 18 + 6 ms
-  before, and the merge at the end takes the rows the driver wrote from memory instead of
-  parsing the files again (0.06-0.13 s for Table 2 against 0.31-0.35 s).
+- The driver's part of a run is its two files (the table below), and the merge at the
+  end takes the rows the driver wrote from memory instead of parsing the files again
+  (0.06-0.13 s for Table 2 against 0.31-0.35 s).
 - Memory of a sweep, sampled with `ps` 9 s into `fcomp sweep configs/table3.toml
   --backend loky` (2026-12-16): the driver 216 MB (it no longer loads the cached kernel),
   each of the 2 loky workers 186 MB (an interpreter with NumPy, numba, pydantic and the
   loaded kernel; 306-310 MB on 2026-12-15, when a worker imported pandas and pyarrow as
   well), loky's resource tracker 40 MB.
+"""
+
+COST_NOTES = """
+- What changed: the kernels fill a column-major log, whose columns a result keeps as
+  views instead of copying each (rest of simulate()); the response file is LZ4 with
+  byte-stream-split floats instead of zstd with dictionaries; the row file is an Arrow
+  IPC file instead of a one-row Parquet file (Parquet's cost is per column: 1.3-1.7 ms to
+  encode 74 columns against 0.2 ms), built from the row's cached schema; each small file
+  is encoded in memory and written in one call. The metrics cost the same (their columns
+  are no longer in the cache that the copy warmed).
+- "metrics, row, row file" is the issue's fixed cost of a run; "all" adds the response
+  file and the rest of simulate(). Against a 46 ms kernel (a Table 2 run) that is 12 %
+  left, where it was 42 %.
 """
 
 SCALING_INTRO = """

@@ -69,6 +69,21 @@ def child(path: Path, runs: int) -> dict[str, float]:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+KEYS = ["simulate_rest", "metrics_row", "response", "row", "fixed", "all"]
+
+
+def markdown(d: dict) -> str:
+    """The table of bench/results/run_cost_ab.json, for docs/performance.md."""
+    med = d["median_ms"]
+    L = ["| ms per Table 2 run | rest of simulate() | metrics and row | response file | "
+         "row file | metrics, row, row file | all |", "|---" * 7 + "|"]
+    for name in ("other", "this"):
+        L.append(f"| {d[name]} | " + " | ".join(f"{med[name][k]:.2f}" for k in KEYS) + " |")
+    L.append("| ratio | " + " | ".join(f"{med['this'][k] / med['other'][k]:.2f}x"
+                                      for k in KEYS) + " |")
+    return "\n".join(L)
+
+
 def _commit(path: Path) -> str:
     """The checkout's commit (not its path, which names one machine)."""
     out = subprocess.run(["git", "-C", str(path), "rev-parse", "--short", "HEAD"],
@@ -92,7 +107,7 @@ def main() -> None:
     for m in med.values():
         m["fixed"] = m["metrics_row"] + m["row"]
         m["all"] = m["simulate_rest"] + m["metrics_row"] + m["response"] + m["row"]
-    keys = ["simulate_rest", "metrics_row", "response", "row", "fixed", "all"]
+    keys = KEYS
     print("| ms per Table 2 run | " + " | ".join(keys) + " |")
     print("|---" * (len(keys) + 1) + "|")
     for name in ("other", "this"):
