@@ -79,8 +79,8 @@ def run_states(out: Path, expected: Mapping[str, pa.Schema] | None = None
                ) -> dict[str, dict[str, Any]]:
     """What is on disk of each persisted run: run_hash -> {"status", "metrics_hash",
     "response", "timeseries"} (the last two: whether those files are there). A run file cut
-    short by a crash of the machine does not count, so its run is redone; reading two
-    columns of each file costs about 0.7 ms a run (1 ms with ``expected``).
+    short by a crash of the machine does not count, so its run is redone; reading the two
+    columns of each file costs about 0.15 ms a run (a Parquet row file took about 1 ms).
 
     With ``expected`` (run hash -> the schema fcomp writes for that run, :func:`run_schema`)
     only those runs are read, and a file whose schema is another is not counted either."""
