@@ -53,7 +53,8 @@ from fcomp.params import make_params  # noqa: E402
 
 from fcomp import kernel as K  # noqa: E402
 from fcomp import simulate  # noqa: E402
-from fcomp.packing import NLOG, initial_state, log_rows, pack  # noqa: E402
+from fcomp.packing import initial_state, log_rows, pack  # noqa: E402
+from fcomp.simulate import new_log  # noqa: E402
 
 
 def med(xs):
@@ -67,7 +68,7 @@ def kernel_call(kernel, overrides):
     kp, y0 = pack(p), initial_state(p)
 
     def run():
-        log = simulate.new_log(log_rows(kp))  # as fcomp.simulate passes it
+        log = new_log(log_rows(kp))  # as fcomp.simulate passes it
         c0, w0 = time.thread_time(), time.perf_counter()
         kernel(kp, y0, log, np.zeros(1, dtype=np.int8))  # never stopped
         return time.perf_counter() - w0, time.thread_time() - c0, log
@@ -355,9 +356,9 @@ def render(res) -> str:
     cm = res["compile_memory"]
     mem = cm["memory"]
     L += ["## 4. Compile time and memory", ""]
-    if "date" in cm:  # measured again on its own (bench_compile_memory), after the rest
-        L += [f"Measured again on its own at {cm['date']} (load average "
-              f"{cm['load'][0]:.1f}), after a change of the log's layout.", ""]
+    if "date" in cm:  # measured on its own (--compile-memory-only), after the rest
+        L += [f"Measured on its own (`python bench/run.py --compile-memory-only`) at "
+              f"{cm['date']}, load average {cm['load'][0]:.1f}.", ""]
     L += [
           f"- Cold (empty NUMBA_CACHE_DIR): import {cm['cold']['import']:.2f} s, first "
           f"simulate() {cm['cold']['first_call']:.1f} s (numba compiles the kernel and "
@@ -506,8 +507,9 @@ def sweep_sections() -> list[str]:
               f"From `python bench/run_cost_ab.py --other <checkout of {d['other']}>` "
               f"(bench/results/run_cost_ab.json): {d['reps']} fresh processes per checkout, "
               f"alternating, each taking {d['runs']} Table 2 runs one after the other "
-              "(medians). "
-              f"{d['other']} is the code before issue 15's work on short runs.", "",
+              "(medians)."
+              + (f" {d['other']} is the code before issue 15's work on short runs."
+                 if d["other"] == "9f0fa93" else ""), "",
               run_cost_ab.markdown(d), "", textwrap.dedent(COST_NOTES).strip(), ""]
     scaling = [ROOT / "bench" / "results" / f"sweep_scaling_{b}.json" for b in ("loky", "dask")]
     scaling = [json.loads(p.read_text()) for p in scaling if p.exists()]
@@ -566,12 +568,12 @@ COST_NOTES = """
   views instead of copying each (rest of simulate()); the response file is LZ4 with
   byte-stream-split floats instead of zstd with dictionaries; the row file is an Arrow
   IPC file instead of a one-row Parquet file (Parquet's cost is per column: 1.3-1.7 ms to
-  encode 74 columns against 0.2 ms), built from the row's cached schema; each small file
-  is encoded in memory and written in one call. The metrics cost the same (their columns
-  are no longer in the cache that the copy warmed).
-- "metrics, row, row file" is the issue's fixed cost of a run; "all" adds the response
-  file and the rest of simulate(). Against a 46 ms kernel (a Table 2 run) that is 12 %
-  left, where it was 42 %.
+  encode 74 columns against 0.1-0.2 ms), built from the row's cached schema; each small
+  file is encoded in memory and written in one call. The metrics and the row cost the
+  same as before.
+- "metrics, row, row file" is the fixed cost of a run that issue 15 asked to halve; "all"
+  adds the response file and the rest of simulate(), against a kernel of about 50 ms on
+  a Table 2 run (section 6).
 """
 
 SCALING_INTRO = """
@@ -646,7 +648,18 @@ def main(argv=None):
     ap.add_argument("--out", default=str(ROOT / "docs" / "performance.md"))
     ap.add_argument("--render-only", action="store_true",
                     help="rewrite --out from bench/results/bench.json without measuring")
+    ap.add_argument("--compile-memory-only", action="store_true",
+                    help="measure section 4 alone into bench/results/bench.json (with its "
+                         "date and load), keep the rest, rewrite --out")
     args = ap.parse_args(argv)
+    if args.compile_memory_only:
+        path = ROOT / "bench" / "results" / "bench.json"
+        res = json.loads(path.read_text())
+        res["compile_memory"] = {**bench_compile_memory(),
+                                 "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                                 "load": os.getloadavg()}
+        path.write_text(json.dumps(res, indent=1))
+        args.render_only = True
     if args.render_only:
         res = json.loads((ROOT / "bench" / "results" / "bench.json").read_text())
         Path(args.out).write_text(render(res))

@@ -13,7 +13,7 @@ the medians are of sweeps whose workers are up. The start of the workers themsel
 sweep as a new process meets it, are bench/sweep_backend.py's.
 Overheads:
 - per run: in this process, one run after the other, the time of runner.run_one plus the
-  response and row files (parameters, simulate, metrics, the row, its two Parquet files)
+  response and row files (parameters, simulate, metrics, the row, its two files)
   over the kernel's own time (simulate()'s wall_time), minus one; and that time broken
   down on Table 2 (ms per run): the kernel, the rest of simulate(), the metrics, the
   response file, the row file;
@@ -159,7 +159,8 @@ def response_formats(exp, reps: int = 30) -> dict[str, dict[str, float]]:
 
 
 #: One process of the ceiling: loads the config, runs one simulate() (untimed: the kernel
-#: loaded), waits for the given moment, then times every run's simulate() and prints it.
+#: loaded), says it is ready and waits for a line on stdin, then times every run's
+#: simulate() and prints it.
 CEILING_SCRIPT = """
 import sys, time
 from pathlib import Path
@@ -167,20 +168,26 @@ from fcomp import config
 from fcomp.simulate import simulate
 params = [r.params for r in config.load(Path(sys.argv[1])).runs]
 simulate(params[0])
-time.sleep(max(0.0, float(sys.argv[2]) - time.time()))
+print("ready", flush=True)
+sys.stdin.readline()
 t0 = time.perf_counter()
 for p in params:
     simulate(p)
-print(time.perf_counter() - t0)
+print(time.perf_counter() - t0, flush=True)
 """
 
 
 def ceiling_walls(config: Path, processes: int) -> list[float]:
-    """Wall times of ``processes`` ceiling processes that start their timed loops at once."""
-    go = time.time() + 6.0  # after every process has imported fcomp and loaded the kernel
-    procs = [subprocess.Popen([sys.executable, "-c", CEILING_SCRIPT, str(config), str(go)],
-                              cwd=ROOT, stdout=subprocess.PIPE, text=True)
+    """Wall times of ``processes`` ceiling processes that start their timed loops at once:
+    each is told to go once all have loaded fcomp and the kernel."""
+    procs = [subprocess.Popen([sys.executable, "-c", CEILING_SCRIPT, str(config)], cwd=ROOT,
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
              for _ in range(processes)]
+    for p in procs:
+        assert p.stdout.readline().strip() == "ready"
+    for p in procs:
+        p.stdin.write("go\n")
+        p.stdin.flush()
     return [float(p.communicate()[0]) for p in procs]
 
 
@@ -218,7 +225,7 @@ def markdown(d: dict) -> str:
                  f"on Table 2 where one after the other they take "
                  f"{statistics.median(t2['ceiling_alone_s']):.2f} s: 2 cores give a perfectly "
                  f"parallel job of this length {t2['ceiling']:.2f}x here "
-                 f"({t3['ceiling']:.2f}x on Table 3), so the issue's 1.8x on Table 2 is "
+                 f"({t3['ceiling']:.2f}x on Table 3), so a target of 1.8x on Table 2 is "
                  f"{'within' if t2['ceiling'] >= 1.8 else 'beyond'} what this machine gives. "
                  f"The sweeps reach {t2['median_1'] / t2['median_2'] / t2['ceiling']:.0%} "
                  f"(Table 2) and {t3['median_1'] / t3['median_2'] / t3['ceiling']:.0%} "

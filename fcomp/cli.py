@@ -482,7 +482,8 @@ def clean_cmd(
 ) -> None:
     """List (or --delete) the per-run files of runs that no sweep refers to: those not in
     a sweep's metrics.parquet, nor among the runs of a --keep config (older configs or
-    fcomp versions, whose runs are never reused).
+    fcomp versions, whose runs are never reused); and row files of the former format
+    (runs/*.parquet), which no sweep reads.
 
     Example: fcomp clean results --delete
     """

@@ -28,7 +28,11 @@ from fcomp.registry import STATUS, STATUS_NAMES
 
 @dataclass(frozen=True)
 class SimResult:
-    """Time series of one run (columns of fcomp.packing.LOG_COLUMNS) and how it ended."""
+    """Time series of one run (columns of fcomp.packing.LOG_COLUMNS) and how it ended.
+
+    The columns are views of the one column-major log the kernel filled (:func:`new_log`),
+    which they keep in memory whole while any of them lives (about 4 MB for 40 s at a 1 ms
+    log, however early the run stopped)."""
 
     params: SimParams
     data: dict[str, np.ndarray]

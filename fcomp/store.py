@@ -2,12 +2,12 @@
 
 Layout of ``OUT/<config name>/``:
 
-- ``runs/<hash>.arrow``: one row per finished run, an Arrow IPC file (a tenth of the cost of
-  a Parquet file of one row and 74 columns; pyarrow.ipc.open_file or pandas.read_feather
-  read it), written to a temporary name and renamed, so a reader never sees half a file; a
-  crash loses at most the runs still in flight. Rows of fcomp 0.1.1 and before were
-  ``runs/<hash>.parquet``: no sweep reads them (their runs are computed again), and
-  ``fcomp clean`` counts them as unreferenced.
+- ``runs/<hash>.arrow``: one row per finished run, an Arrow IPC file (pyarrow.ipc.open_file
+  or pandas.read_feather read it; a third of the time of the one-row Parquet file it
+  replaced, whose cost is per column), written to a temporary name and renamed, so a
+  reader never sees half a file; a crash loses at most the runs still in flight. Row files
+  of the former format, ``runs/<hash>.parquet``, are not read (their runs are computed
+  again), and ``fcomp clean`` lists them.
 - ``responses/<hash>.parquet``: what the metrics need of each run that ended ok (x, x_o,
   r and e on the log grid, LZ4-compressed; fcomp.metrics.RESPONSE_COLUMNS), so that a
   change of the metric conventions re-measures runs instead of simulating them again.
@@ -166,6 +166,9 @@ def _read_run_file(path: Path, columns: list[str] | None, schema: pa.Schema | No
             problem = None
         if problem is None:
             table = f.read_all()
+            # Arrow does not check a file's data as it reads it: a damaged byte could
+            # make to_pylist read out of bounds (a crash, not an exception)
+            table.validate(full=True)
             if columns is not None:
                 table = table.select(list(dict.fromkeys([*columns, "run_hash"])))
             held = table.column("run_hash").to_pylist()
@@ -173,7 +176,8 @@ def _read_run_file(path: Path, columns: list[str] | None, schema: pa.Schema | No
                 problem = f"holds {len(held)} rows, not one"
             elif held[0] != path.stem:
                 problem = f"holds run {held[0]}, not {path.stem} (copied over it?)"
-    except (pa.ArrowInvalid, OSError, KeyError) as exc:
+    except (pa.ArrowException, OSError, ValueError, LookupError) as exc:  # damaged bytes:
+        # Arrow's own errors, and undecodable names or out-of-range indices
         problem = f"unreadable ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})"
     if problem is None:
         return table
@@ -292,9 +296,9 @@ def _to_table(df: pd.DataFrame, meta: dict[str, Any] | None = None) -> pa.Table:
 
 def write_run(out: Path, row: dict[str, Any]) -> None:
     """Persist one finished run as ``runs/<hash>.arrow``: one row of some 70 columns as an
-    uncompressed Arrow IPC file, encoded in memory (0.2 ms, where a Parquet file of that row
-    takes 1.3-1.7 ms: Parquet's cost is per column, bench/sweep_speed.py) and written in
-    one call."""
+    uncompressed Arrow IPC file, encoded in memory and written in one call. Encoding takes
+    about 0.1-0.2 ms, against 1.3-1.7 ms for a Parquet file of that row (Parquet's cost is
+    per column); the whole call about 1.3 ms (bench/run_cost_ab.py)."""
     table = _run_table(row)
     sink = pa.BufferOutputStream()
     with pa.ipc.new_file(sink, table.schema) as writer:
@@ -309,9 +313,9 @@ def write_run(out: Path, row: dict[str, Any]) -> None:
 
 #: Run files this process wrote and has not read back since: path -> (the file's bytes, its
 #: schema, its row as a reader gets it). A merge in the same process takes the row from
-#: here while the file on disk still holds those bytes (reading them back costs tens of
-#: microseconds), instead of parsing the file again (3-4 ms a file, most of the merge at
-#: the end of a sweep). At most MAX_WRITTEN entries (some 30 kB each).
+#: here while the file on disk still holds those bytes (reading them back and comparing:
+#: 0.08 ms), instead of parsing the file again (0.5 ms; 3-4 ms for the Parquet row files
+#: before). At most MAX_WRITTEN entries (some 20-30 kB each).
 _WRITTEN: dict[Path, tuple[bytes, pa.Schema, dict[str, Any]]] = {}
 MAX_WRITTEN = 2000
 
@@ -505,9 +509,10 @@ def unreferenced(out: Path, keep: set[str]) -> list[Path]:
     """The per-run files under ``out`` (fcomp.outdir.RUN_FOLDERS) of runs whose hash is
     not in ``keep``: runs of an older config or fcomp version, which no sweep would reuse;
     and every row file of the former format (runs/*.parquet), which no sweep reads."""
-    found = [p for folder in RUN_FOLDERS for p in (out / folder).glob("*.parquet")
-             if p.stem not in keep or folder == "runs"]
-    found += [p for p in run_dir(out).glob(f"*{RUN_SUFFIX}") if p.stem not in keep]
+    found = {p for folder in RUN_FOLDERS for p in (out / folder).glob("*.parquet")
+             if p.stem not in keep}
+    found |= {p for p in run_dir(out).glob(f"*{RUN_SUFFIX}") if p.stem not in keep}
+    found |= set(run_dir(out).glob(f"*{FORMER_RUN_SUFFIX}"))
     return sorted(found)
 
 

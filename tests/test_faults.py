@@ -10,6 +10,7 @@ left on disk.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import re
 import resource
@@ -149,6 +150,41 @@ def test_links_in_a_results_directory_are_not_followed(tmp_path):
     first.symlink_to(elsewhere / "outside.arrow")
     res = fcomp("sweep", cfg, "--out", out, "--quiet")
     assert res.returncode == 2 and first.name in one_line(res.stderr)
+
+
+def test_a_run_file_damaged_anywhere_is_refused_or_read_never_a_crash(tmp_path):
+    """Any one byte of a row file changed (every third byte, two ways): reading it gives the
+    row or None with a warning, never an exception nor a crash (Arrow does not check the
+    data it reads; without store's full validation some bytes of the dictionary-encoded
+    columns crashed the process). A file whose numbers changed but which is still a valid
+    row of that run reads as that row: the check is of form, not of content."""
+    import warnings
+
+    from fcomp import config
+    from fcomp.metrics import empty_metrics
+    from fcomp.task import make_row
+
+    run = config.load(Path(__file__).resolve().parents[1] / "configs" / "table2.toml").runs[5]
+    row = make_row(run, empty_metrics(), "ok", "", math.nan, 0.0)
+    store.write_run(tmp_path, row)
+    path = store.run_path(tmp_path, run.run_hash)
+    store._WRITTEN.pop(path)
+    good = path.read_bytes()
+    refused = 0
+    for i in range(0, len(good), 3):
+        for delta in (1, 0x80):
+            bad = bytearray(good)
+            bad[i] = (bad[i] + delta) % 256
+            path.write_bytes(bytes(bad))
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                table = store._read_run_file(path, None, None)
+            if table is None:
+                refused += 1
+                assert len(caught) == 1 and "not taken" in str(caught[0].message)
+            else:
+                table.to_pylist()
+    assert refused > len(good) // 3  # most damage is seen
 
 
 def test_tampered_run_files_are_redone_with_a_warning(tmp_path):
@@ -416,16 +452,24 @@ def test_a_worker_killed_twice_is_an_error_row(tmp_path):
 
 
 def test_a_worker_killed_once_is_retried(tmp_path):
-    """Runs of about 4 s of kernel; the worker is killed once it has burnt 3 s of CPU (about
-    1.5 s of start and 1.5 s into its run), so its run is in flight."""
-    cfg = _write(tmp_path, LONG.replace("1e-6", "2e-6"))
+    """Runs of about 9 s of kernel; the worker is killed once it has burnt 3 s of CPU (about
+    1.5 s of start and 1.5 s into its run), so its run is in flight even on a machine a few
+    times faster."""
+    cfg = _write(tmp_path, LONG)
     ref = tmp_path / "ref"
     assert fcomp("sweep", cfg, "--out", ref, "--quiet", timeout=180).returncode == 0
     out = tmp_path / "out"
     proc = popen("sweep", cfg, "--out", out, "--jobs", "2", "--backend", "loky", "--quiet")
     assert wait_for(lambda: len(workers_of(proc.pid)) >= 2, 60)
     victim = workers_of(proc.pid)[0]
-    assert wait_for(lambda: sum(victim.cpu_times()[:2]) >= 3.0, 60)
+
+    def busy() -> bool:
+        try:
+            return sum(victim.cpu_times()[:2]) >= 3.0
+        except psutil.NoSuchProcess:  # gone before: the assert below says so
+            return True
+
+    assert wait_for(busy, 60) and victim.is_running(), "the worker ended before its kill"
     victim.kill()
     _, err = proc.communicate(timeout=180)
     assert proc.returncode == 0, err
@@ -536,8 +580,7 @@ def test_sigint_stops_simulate_in_this_process(method, step):
     on the development machine, so still several times the 0.5 s before the signal on a
     faster one) raises KeyboardInterrupt within a fraction of a second; a wakeup fd set
     before (as an event loop sets one) is restored and gets the signal's byte. The signal
-    comes from another process, as a terminal's does: a thread of this one would need the
-    GIL to send it."""
+    comes from another process, as a terminal's does."""
     import socket
 
     from fcomp import simulate
