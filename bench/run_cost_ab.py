@@ -8,6 +8,7 @@ the code before issue 15's work on short runs; warm its kernels first with
 per checkout, alternating A B A B; each process takes Table 2's runs one after the other,
 as a sweep in one process does, and times per run (ms, medians over the runs):
 
+- kernel: the kernel's own time (simulate()'s wall_time);
 - simulate_rest: simulate() minus the kernel's own time (parameters, packing, the log's
   columns);
 - metrics_row: the metrics (fcomp.metrics.result_metrics) and the row (make_row);
@@ -41,7 +42,7 @@ try:
 except ImportError:  # before fcomp/task.py
     from fcomp.runner import _row as make_row
 runs = config.load(Path(sys.argv[1])).runs[: int(sys.argv[2]) + 1]
-parts = {k: [] for k in ("simulate_rest", "metrics_row", "response", "row")}
+parts = {k: [] for k in ("kernel", "simulate_rest", "metrics_row", "response", "row")}
 with tempfile.TemporaryDirectory() as out:
     out = Path(out)
     for i, r in enumerate(runs):
@@ -55,7 +56,8 @@ with tempfile.TemporaryDirectory() as out:
         store.write_run(out, row)
         t4 = time.perf_counter()
         if i:  # the first run loads the kernel and builds the row's schema
-            for k, v in zip(parts, (t1 - t0 - res.wall_time, t2 - t1, t3 - t2, t4 - t3)):
+            for k, v in zip(parts, (res.wall_time, t1 - t0 - res.wall_time, t2 - t1,
+                                    t3 - t2, t4 - t3)):
                 parts[k].append(1e3 * v)
 print(json.dumps({k: statistics.median(v) for k, v in parts.items()}))
 """

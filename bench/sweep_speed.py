@@ -42,6 +42,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "bench"))  # run_cost_ab, beside this file
 
 
 #: The sweeps whose ceiling is measured, and their configs.
@@ -92,33 +93,14 @@ def per_run_overhead(exp) -> float:
 
 
 def per_run_parts(exp) -> dict[str, float]:
-    """Median ms per run of each part of a run's cost, one run after the other."""
+    """Median ms per run of each part of a run's cost, one run after the other, in a
+    process of its own: bench/run_cost_ab.py's breakdown of this checkout, whose
+    "metrics_row" is the metrics and the row."""
+    from run_cost_ab import child
 
-
-    from fcomp import store
-    from fcomp.metrics import RESPONSE_COLUMNS, result_metrics
-    from fcomp.simulate import simulate
-    from fcomp.task import make_row
-
-    parts: dict[str, list[float]] = {k: [] for k in
-                                     ("kernel", "simulate_rest", "metrics", "response", "row")}
-    with tempfile.TemporaryDirectory() as out:
-        for run in exp.runs:
-            t0 = time.perf_counter()
-            result = simulate(run.params)
-            t1 = time.perf_counter()
-            metrics = result_metrics(result, run.metrics)
-            row = make_row(run, metrics, result.status, "", result.t_fail, 0.0)
-            t2 = time.perf_counter()
-            store.write_response(Path(out), run.run_hash,
-                                 {k: result.data[k] for k in RESPONSE_COLUMNS})
-            t3 = time.perf_counter()
-            store.write_run(Path(out), row)
-            t4 = time.perf_counter()
-            for k, v in zip(parts, (result.wall_time, t1 - t0 - result.wall_time, t2 - t1,
-                                    t3 - t2, t4 - t3)):
-                parts[k].append(1e3 * v)
-    return {k: statistics.median(v) for k, v in parts.items()}
+    d = child(ROOT, len(exp.runs) - 1)  # the first run loads the kernel: not counted
+    return {"kernel": d["kernel"], "simulate_rest": d["simulate_rest"],
+            "metrics": d["metrics_row"], "response": d["response"], "row": d["row"]}
 
 
 def response_formats(exp, reps: int = 30) -> dict[str, dict[str, float]]:

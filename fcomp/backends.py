@@ -34,8 +34,8 @@ WORKER_START_S = 2.5
 #: Kernel seconds per RK4 step on an idle core (docs/performance.md, section 1: 205 ns
 #: Coulomb, 230 ns LuGre, 270 ns with the exponential bristle step; rk4_events 1.4-2.4 us
 #: on the runs of Tables 2 and 3, located events and dense output included), and the cost
-#: of a run besides its steps: the rest of simulate(), its metrics and its two Parquet files
-#: (about 10 ms idle, bench/sweep_speed.py's breakdown).
+#: of a run besides its steps: the rest of simulate(), its metrics, its response and row
+#: files (about 6 ms idle, bench/run_cost_ab.py; set higher for a loaded machine).
 STEP_S = {"lugre": 2.3e-7, "lugre_exp": 2.7e-7, "other": 2.1e-7, "events": 1.8e-6}
 RUN_OVERHEAD_S = 0.01
 

@@ -355,12 +355,19 @@ def _run_table(row: dict[str, Any]) -> pa.Table:
 def read_run(out: Path, run_hash: str, schema: pa.Schema | None = None) -> dict[str, Any] | None:
     """One persisted run's row (missing values as None), or None if it cannot be read or is
     not what fcomp writes for that run (with ``schema``: of that schema)."""
-    path = run_path(out, run_hash)
+    stored = _stored_row(run_path(out, run_hash), schema)
+    return None if stored is None else stored[1]
+
+
+def _stored_row(path: Path, schema: pa.Schema | None) -> tuple[pa.Schema, dict] | None:
+    """(schema, row) of a run file: from memory if this process wrote it and the file is
+    unchanged (:func:`_written_row`), else parsed; None (with a warning) if it is not what
+    fcomp writes for its run: a run to redo, not a row."""
     written = _written_row(path, schema)
     if written is not None:
-        return written[1]
+        return written
     table = _read_run_file(path, None, schema)
-    return None if table is None else table.to_pylist()[0]
+    return None if table is None else (table.schema, table.to_pylist()[0])
 
 
 def write_response(out: Path, run_hash: str, response: dict[str, Any]) -> None:
@@ -439,15 +446,10 @@ def read_runs(out: Path, hashes: set[str] | None = None,
     rows: list[dict[str, Any]] = []
     floats: set[str] = set()
     for f in files:
-        schema = None if expected is None else expected[f.stem]
-        written = _written_row(f, schema)
-        if written is None:
-            # an unreadable or foreign file is a run to redo, not a row
-            table = _read_run_file(f, None, schema)
-            written = None if table is None else (table.schema, table.to_pylist()[0])
-        if written is not None:
-            rows.append(written[1])
-            floats.update(fl.name for fl in written[0] if pa.types.is_floating(fl.type))
+        stored = _stored_row(f, None if expected is None else expected[f.stem])
+        if stored is not None:
+            rows.append(stored[1])
+            floats.update(fl.name for fl in stored[0] if pa.types.is_floating(fl.type))
     return pd.DataFrame(rows).astype({name: float for name in floats})
 
 
