@@ -22,8 +22,8 @@ test-fast: $(STAMP)
 	$(BIN)/python -m pytest -q -m "not slow"
 
 reproduce: $(STAMP)
-	$(BIN)/fcomp sweep configs/table2.toml --out results
-	$(BIN)/fcomp sweep configs/table3.toml --out results
+	$(BIN)/fcomp sweep configs/table2.toml --out results --check-conditioning
+	$(BIN)/fcomp sweep configs/table3.toml --out results --check-conditioning
 	$(BIN)/fcomp report results
 	for f in 6 7 8 9; do $(BIN)/fcomp plot configs/fig$$f.toml --out results/fig$$f.png; done
 

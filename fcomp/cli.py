@@ -139,6 +139,12 @@ def sweep(
         "--check-step", help="Also run every run at half its step: metrics.parquet gets each "
                              "metric's difference, the report marks the cells that move by "
                              "more than 0.01 s / 0.001.")] = False,
+    check_conditioning: Annotated[bool, typer.Option(
+        "--check-conditioning",
+        help="Also run every run under perturbations no sensor resolves (half step, "
+             "1e-12 to 1e-6 m/s of noise on v_o, the stiction reading toggled): "
+             "metrics.parquet gets each metric's spread, the report prints the range of "
+             "the cells that have no single value. 8 more runs per run.")] = False,
 ) -> None:
     """Run every simulation of CONFIG and write OUT/<name>/metrics.parquet and table.parquet.
 
@@ -150,38 +156,40 @@ def sweep(
         _fail("--quiet and --verbose: choose one")
     with _interrupts("interrupted; finished runs are kept, rerun the same command to resume"):
         _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, only, set_,
-                       dry_run, quiet, verbose, responses, check_step)
+                       dry_run, quiet, verbose, responses, check_step, check_conditioning)
 
 
 def _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, only, set_,
-                   dry_run, quiet, verbose, responses, check_step) -> None:
+                   dry_run, quiet, verbose, responses, check_step, check_conditioning) -> None:
     """The work of ``fcomp sweep`` (its options as they came in)."""
     from fcomp import config as cfg
     from fcomp.console import SweepProgress, dry_run as listing
     from fcomp.errors import ParameterError
     from fcomp.overrides import parse_only, parse_sets
-    from fcomp.runner import plan, step_checks, sweep as run_sweep
+    from fcomp.runner import check_runs, plan, sweep as run_sweep
     from fcomp.selection import select
 
     try:
         whole = cfg.load(config, base=parse_sets(set_) or None)
         selection = parse_only(only)
         exp = select(whole, selection)
-        checks = step_checks(exp.runs) if check_step else []
+        checks = check_runs(exp.runs, check_step, check_conditioning)
         if dry_run:
             states = plan(exp.runs, out / exp.name, force, timeseries).states()
             typer.echo(listing(exp, states, str(out / exp.name), len(whole.runs)))
             if checks:
                 to_run = len(plan(checks, out / exp.name, force, timeseries).todo)
-                typer.echo(f"and {len(checks)} runs at half the step (--check-step), "
-                           f"{to_run} to run")
+                what = ("perturbed runs (--check-conditioning)" if check_conditioning
+                        else "runs at half the step (--check-step)")
+                typer.echo(f"and {len(checks)} {what}, {to_run} to run")
             return
         mode = "off" if quiet else "bar" if sys.stderr.isatty() else "plain"
         with _one_line_warnings(), SweepProgress(exp, mode, verbose, checks=checks) as shown:
             summary = run_sweep(whole, out, jobs=jobs, backend=backend, force=force,
                                 timeseries=timeseries, scheduler=scheduler,
                                 progress=shown.update, notify=shown.notify, only=selection,
-                                responses=responses, check_step=check_step)
+                                responses=responses, check_step=check_step,
+                                check_conditioning=check_conditioning)
     except ParameterError as exc:
         _fail(str(exc))
     typer.echo(_summary_line(summary, len(whole.runs)), err=True)
@@ -196,7 +204,7 @@ def _summary_line(s, of: int) -> str:
     measured = f"{s.remeasured} re-measured (not run), " if s.remeasured else ""
     measured += f"{s.others} done by another sweep, " if s.others else ""
     chosen = f" (selected from {of})" if of != s.total - s.checks else ""
-    chosen += f" and {s.checks} at half the step" if s.checks else ""
+    chosen += f" and {s.checks} {s.checks_are}" if s.checks else ""
     how = ("" if not s.backend else " in this process" if s.backend == "sequential"
            else " on dask" if s.backend == "dask" else f" on {s.workers} {s.backend} workers")
     return (f"{s.total - s.checks} runs{chosen}: {s.ran} ran, {measured}{s.skipped} already done, "

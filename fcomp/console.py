@@ -12,6 +12,7 @@ import sys
 import time
 from typing import Any, Iterable, TextIO
 
+from fcomp.conditioning import CHECK_LABEL
 from fcomp.config import Experiment, Run
 from fcomp.relevance import acting
 from fcomp.selection import varying
@@ -60,7 +61,7 @@ class SweepProgress:
 
     ``mode``: "bar" (rich, for a terminal), "plain" (a line every PLAIN_EVERY_S) or "off";
     ``verbose`` adds a line per finished run with its labels and the config's table
-    metrics (in every mode); ``checks``: the sweep's half-step runs (--check-step)."""
+    metrics (in every mode); ``checks``: the runs of --check-step or --check-conditioning."""
 
     def __init__(self, exp: Experiment, mode: str = "plain", verbose: bool = False,
                  stream: TextIO | None = None, every: float = PLAIN_EVERY_S,
@@ -68,8 +69,10 @@ class SweepProgress:
         self.mode, self.verbose, self.every = mode, verbose, every
         self.stream = stream if stream is not None else sys.stderr
         self.labels = {r.run_hash: r.labels for r in exp.runs}
-        # the half-step runs of --check-step (fcomp.stepcheck) show their step
-        self.labels |= {r.run_hash: {**r.labels, "solver.step": r.params.solver.step}
+        # the half-step runs of --check-step (fcomp.stepcheck) show their step, the runs
+        # of --check-conditioning their perturbation (fcomp.conditioning)
+        self.labels |= {r.run_hash: r.labels if CHECK_LABEL in r.labels
+                        else {**r.labels, "solver.step": r.params.solver.step}
                         for r in checks}
         self.metrics = tuple(exp.spec.table.metrics)
         self.failed = 0

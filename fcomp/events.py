@@ -11,7 +11,9 @@ Here every discontinuity of the loop is a *mode*, held constant over a segment:
        and the friction force equals the applied force u while |u| <= the static level
        (fcomp.blocks.friction.static_level). For none and LuGre, d is the sign of v.
     s  the sign of the compensation and the observer, sgn(v_hat) of eqs. (32)-(35)
-       (sgn(v_o) without prediction); for the "exact" predictor s = d.
+       (sgn(v_o) without prediction); for the "exact" predictor s = d. With
+       observer.sign = "deadband", s = 0 while |v_hat| <= eps; with "tanh" the sign is
+       smooth and s is no mode.
     q  the projection of a_hat onto [0, a_max]: free, on the lower bound, on the upper
        (with observer.bound_on = "compensation": which branch of the clip of the
        compensation's a_hat acts, the law itself running free).
@@ -19,7 +21,7 @@ Here every discontinuity of the loop is a *mode*, held constant over a segment:
 Each mode holds while an event function stays >= 0 (rhs_modes returns them):
 
     d = +-1: d v                 d = 0 stuck: static level - |u|     d = 0 free: -|v|
-    s = +-1: s v_hat             s = 0: -|v_hat|
+    s = +-1: s v_hat - eps       s = 0: eps - |v_hat|     (eps = 0 for the printed sgn)
     q free: min(a_hat, a_max - a_hat); on a bound: the free rate of a_hat pointing inward
            (-rate on the lower bound, rate on the upper)
 
@@ -60,7 +62,7 @@ from fcomp.blocks.delay import history_locate, history_value
 from fcomp.registry import DELAY_INTERP
 from fcomp.blocks.friction import (LUGRE, can_stick, held_level, lugre_bristle_exact,
                                    mode_friction, static_level)
-from fcomp.blocks.observer import g_prime, g_value
+from fcomp.blocks.observer import DEADBAND, SGN, TANH, compensation_sign, g_prime, g_value
 from fcomp.blocks.predictor import EXACT, NONE as NONE_PREDICTOR, predict_velocity, predictor_rate
 from fcomp.blocks.reference import next_edge
 from fcomp.jit import njit
@@ -75,6 +77,20 @@ A_TOL = 1e-13  # [m/s^2, relative]: how far beyond a bound of the projection a_h
 MAX_LEVEL = 2  # breakpoints are propagated through this many delays
 MAX_EVENTS_PER_STEP = 64  # more switches than this in one grid step: stop (chatter, Zeno)
 ZENO = STATUS["chattering"]
+
+
+@njit(inline=True)
+def sign_follows_mass(p):
+    """Whether the compensation's sign is the mass's own direction mode (the exact
+    predictor, v_hat = v) or that mode T_d ago (no prediction, v_hat = v_o, without noise
+    or quantization on it): then s switches with d, or at the breakpoints d's switches
+    make, and needs no event function of its own. Only for the printed sgn."""
+    if p.observer_sign != SGN:
+        return False
+    return p.predictor_name == EXACT or (p.predictor_name == NONE_PREDICTOR
+                                         and p.measurement_noise_v == 0.0
+                                         and p.measurement_bias_v == 0.0
+                                         and p.measurement_quant_v == 0.0)
 
 
 @njit(inline=True)
@@ -98,6 +114,8 @@ def rhs_modes(t, t_held, y, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc, d, s, q):
     # projection: a_hat itself is on its bound; clip of the compensation only: the law runs
     # free and only the compensation uses the bounded value
     a_hat = a_raw if p.comp_clip else a_bound
+    if p.observer_sign == TANH:  # the smooth sign: no mode, no event
+        s = compensation_sign(p, v_hat)
     u = u_c + M * a_bound * s if p.observer_compensation else u_c
     F, dzb = mode_friction(p, Fc, d, v, u, zb)
     stuck = d == 0.0 and can_stick(p.friction_model)
@@ -114,14 +132,11 @@ def rhs_modes(t, t_held, y, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc, d, s, q):
         e_d = d * v
     else:
         e_d = -abs(v)
-    if p.predictor_name == EXACT or (p.predictor_name == NONE_PREDICTOR
-                                     and p.measurement_noise_v == 0.0
-                                     and p.measurement_quant_v == 0.0):
-        e_s = 1.0  # s follows d, or d of T_d ago (simulate_events_kernel)
-    elif s != 0.0:
-        e_s = s * v_hat
-    else:
-        e_s = -abs(v_hat)
+    if p.observer_sign == TANH or sign_follows_mass(p):
+        e_s = 1.0  # no mode; or s follows d, or d of T_d ago (simulate_events_kernel)
+    else:  # s = +-1 while s v_hat > band, s = 0 while |v_hat| <= band (0 for sgn)
+        band = p.observer_sign_eps if p.observer_sign == DEADBAND else 0.0
+        e_s = s * v_hat - band if s != 0.0 else band - abs(v_hat)
     if p.comp_clip:  # the compensation's estimate: a_hat, or clipped while a_hat is beyond
         if q == FREE:
             e_q = min(a_raw, p.observer_a_max - a_raw) + A_TOL * (1.0 + p.observer_a_max)
@@ -376,12 +391,13 @@ def simulate_events_kernel(p, y0, log, stop):
     keep = h + max(Td, Tdm)  # how far back the delay line must reach
     tol_t = 4e-15 * max(1.0, n_steps * h)  # time resolution: a few ulps of the horizon
     stick_model = can_stick(p.friction_model)
-    exact = p.predictor_name == EXACT
-    # without prediction, v_hat = v_o = v(t - T_d), so its sign is the mass's direction mode
-    # T_d ago: s switches exactly at the breakpoints t_e + T_d (unless noise or quantization
-    # make v_o differ from the delayed v)
-    delayed_sign = (p.predictor_name == NONE_PREDICTOR and p.measurement_noise_v == 0.0
-                    and p.measurement_quant_v == 0.0)
+    # with the printed sgn: for the exact predictor s = d; without prediction v_hat = v_o =
+    # v(t - T_d), so s is the mass's direction mode T_d ago and switches exactly at the
+    # breakpoints t_e + T_d (sign_follows_mass)
+    follows = sign_follows_mass(p)
+    exact = follows and p.predictor_name == EXACT
+    delayed_sign = follows and not exact
+    deadband = p.observer_sign == DEADBAND
     # the delay line, a ring of samples first..last
     cap = 2 * p.ring_size + 64
     ht = np.full(cap, -np.inf)
@@ -428,7 +444,9 @@ def simulate_events_kernel(p, y0, log, stop):
             d = 0.0 if abs(sig[2]) <= static_level(p, Fc) else _sign(sig[2])
         else:
             d = _sign(k1[V])
-    s = d if exact else _sign(sig[4])  # for delayed_sign: sgn(v_o) = sgn(v0) until T_d
+    # for delayed_sign: sgn(v_o) = sgn(v0) until T_d; tanh: s is not a mode (rhs_modes)
+    s = d if exact else (0.0 if deadband and abs(sig[4]) <= p.observer_sign_eps
+                         else _sign(sig[4]))
     if p.projection and (sig[5] <= 0.0 or sig[5] >= p.observer_a_max):
         q = LOWER if sig[5] <= 0.0 else UPPER
         y = _with_z(y, _bound_z(p, q, sig[4]))
@@ -492,9 +510,11 @@ def simulate_events_kernel(p, y0, log, stop):
             # value at the located instant may still read 0, its sign at the end does not
             hint_d = _sign(y_b[V])
             hint_s = _sign(sig_b[4])
-            # a sliding mass that has been faster than solver.rest_velocity stops when it
-            # falls below it (its creep below that is not resolved in double precision)
-            v_rest = p.solver_rest_velocity if (stick_model and d * y[V] > p.solver_rest_velocity) else 0.0
+            # the stiction reading (friction.rest_velocity, off by default): a sliding mass
+            # that has been faster than it stops when it falls below it; off, a mass rests
+            # only where v reaches 0, and a creep that decays towards 0 is a creep
+            v_rest = p.friction_rest_velocity if (
+                stick_model and d * y[V] > p.friction_rest_velocity) else 0.0
             ea = (ev[0] - v_rest, ev[1], ev[2])
             eb = (ev_b[0] - v_rest, ev_b[1], ev_b[2])
             for e in range(3):
@@ -609,8 +629,9 @@ def simulate_events_kernel(p, y0, log, stop):
                         d = hint_d
                     if exact:
                         s = d
-                elif hit == 1:  # the compensation's sign
-                    s = -s if s != 0.0 else hint_s
+                elif hit == 1:  # the compensation's sign: v_hat crosses 0 (sgn) or enters
+                    # the dead band (s -> 0); or leaves 0, the band, the way it goes
+                    s = hint_s if s == 0.0 else (0.0 if deadband else -s)
                 elif q == FREE:  # the estimate reaches a bound
                     q = LOWER if sig[5] < 0.5 * p.observer_a_max else UPPER
                     if p.projection:

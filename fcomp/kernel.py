@@ -21,8 +21,9 @@ import math
 import numpy as np
 
 from fcomp.blocks.delay import ring_slots, ring_value
-from fcomp.blocks.friction import coulomb_level, friction_force, lugre_bristle_exact, sgn, LUGRE
-from fcomp.blocks.observer import compensation_estimate, estimate, observer_rate, projected_z
+from fcomp.blocks.friction import coulomb_level, friction_force, lugre_bristle_exact, LUGRE
+from fcomp.blocks.observer import (compensation_estimate, compensation_sign, estimate,
+                                   observer_rate, projected_z)
 from fcomp.blocks.predictor import predict_velocity
 from fcomp.blocks.reference import reference_filter_rate, reference_signal
 from fcomp.blocks.smith import smith_position, smith_velocity, velocity_model_rate
@@ -89,7 +90,7 @@ def rhs(t, t_major, y, p, x_o, v_o, vm_delayed, xm2_delayed, zb):
     v_hat, d1, d2, d3, d4, dj = predict_velocity(p, v, v_o, y[W0], y[W1], y[W2], y[W3], y[WH])
     # friction observer, eqs. (32)-(33), and compensation u = u_c + M a_hat sgn(v_hat)
     a_hat = estimate(p, y[ZO], v_hat)
-    s_hat = sgn(v_hat)
+    s_hat = compensation_sign(p, v_hat)
     u = u_c + M * compensation_estimate(p, a_hat) * s_hat if p.observer_compensation else u_c
     dzo = observer_rate(p, v_hat, u, a_hat, s_hat)
     # friction on the mass and the plant, eqs. (1)-(2), (68)-(70)
@@ -190,10 +191,12 @@ def measure(buf, q_true, q_model, i, s, y, p, nx, nv):
 
 @njit(inline=True)
 def observed(p, x_o, v_o):
-    """The measured (x_o, v_o) of eq. (18), noise already added, on the sensors'
-    quantization grids (measurement.quant_x, quant_v; none when 0), rounding to nearest."""
+    """The measured (x_o, v_o) of eq. (18), noise already added, offset by the velocity
+    sensor's bias (measurement.bias_v) and on the sensors' quantization grids
+    (measurement.quant_x, quant_v; none when 0), rounding to nearest."""
     qx = p.measurement_quant_x
     qv = p.measurement_quant_v
+    v_o = v_o + p.measurement_bias_v
     if qx > 0.0:
         x_o = qx * math.floor(x_o / qx + 0.5)
     if qv > 0.0:

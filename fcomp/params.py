@@ -68,6 +68,12 @@ class Friction(BaseModel):
     fc_ramp: float = Field(0.0, allow_inf_nan=False, description="drift of Fc [N/s]")
     fc_step: float = Field(0.0, allow_inf_nan=False, description="jump of Fc [N]")
     fc_step_time: float = Field(0.0, ge=0, allow_inf_nan=False, description="time of the jump [s]")
+    rest_velocity: float = Field(
+        0.0, ge=0, allow_inf_nan=False,
+        description="stiction reading of rk4_events [m/s]: a sliding mass that slows below "
+                    "this speed is at rest (and sticks if the contact holds the applied "
+                    "force); 0 = off, a mass rests only where v reaches 0",
+    )
 
 
 class Controller(BaseModel):
@@ -122,6 +128,15 @@ class Observer(BaseModel):
                     "instead of u/M (a candidate reading; Lemma 1 holds for 1 only)",
     )
     a_hat0: float = Field(0.0, allow_inf_nan=False, description="initial estimate [m/s^2]")
+    sign: _names("observer.sign") = Field(
+        "sgn",
+        description="the sign of v_hat in the compensation and eq. (32): sgn (as printed), "
+                    "deadband (0 while |v_hat| < sign_eps) or tanh (tanh(v_hat/sign_eps))",
+    )
+    sign_eps: float = Field(
+        1e-4, gt=0, allow_inf_nan=False,
+        description="width of the deadband or tanh sign [m/s]",
+    )
 
 
 class Predictor(BaseModel):
@@ -155,6 +170,7 @@ class Measurement(BaseModel):
     interp: _names("measurement.interp") = "linear"
     noise_x: float = Field(0.0, ge=0, allow_inf_nan=False, description="std of x_o noise [m]")
     noise_v: float = Field(0.0, ge=0, allow_inf_nan=False, description="std of v_o noise [m/s]")
+    bias_v: float = Field(0.0, allow_inf_nan=False, description="offset of v_o [m/s]")
     quant_x: float = Field(0.0, ge=0, allow_inf_nan=False, description="encoder step [m]")
     quant_v: float = Field(0.0, ge=0, allow_inf_nan=False, description="velocity step [m/s]")
     seed: int = Field(0, ge=0, description="noise seed")
@@ -169,11 +185,6 @@ class Solver(BaseModel):
     horizon: float = Field(40.0, gt=0, allow_inf_nan=False, description="simulated time [s]")
     log_interval: float = Field(1e-3, gt=0, allow_inf_nan=False, description="[s]")
     bound: float = Field(1e6, gt=0, allow_inf_nan=False, description="divergence bound on |state|")
-    rest_velocity: float = Field(
-        1e-9, ge=0, allow_inf_nan=False,
-        description="rk4_events: a sliding mass slower than this [m/s] is at rest (sticks if "
-                    "the contact holds the applied force)",
-    )
 
 
 class Metrics(BaseModel):

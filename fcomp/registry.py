@@ -27,6 +27,15 @@ G_FUNCTION = {
     "abs": 3,  # k*|v|, Lemma 1 gives e(t) = e(0)*exp(-k*t)
 }
 
+#: The sign of v_hat in the compensation u_c + M a_hat sgn(v_hat) and in eq. (32). The
+#: printed law is ``sgn``; the other two are well-posed variants for a v_hat near 0, whose
+#: sign no sensor resolves (docs/model.md, "The sign at 0").
+SIGN = {
+    "sgn": 0,  # sgn(v_hat), sgn(0) = 0 (the paper's Simulink sign block)
+    "deadband": 1,  # 0 while |v_hat| < observer.sign_eps, else sgn(v_hat)
+    "tanh": 2,  # tanh(v_hat / observer.sign_eps)
+}
+
 #: Velocity predictors producing v_hat from the delayed measurement v_o (Figure 3).
 #: All but exact, none and heun are the general n-th order structure
 #: v_hat = v_o + sum c_j L^j v_o; ``heun`` is wired literally as eqs. (24)-(25).
@@ -79,6 +88,7 @@ DELAY_INTERP = {
 CHOICES = {
     "friction.model": FRICTION,
     "observer.g": G_FUNCTION,
+    "observer.sign": SIGN,
     "predictor.name": PREDICTOR,
     "reference.kind": REFERENCE,
     "controller.form": CONTROLLER,

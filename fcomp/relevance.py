@@ -10,17 +10,18 @@ motion of the mass or the control force (x, v, u of Figure 1):
 - friction: ``none`` uses no friction parameter; ``coulomb`` Fc and its drift (fc_ramp,
   fc_step, and fc_step_time when fc_step is not 0); ``coulomb_viscous`` also Fv;
   ``lugre`` Fc, Fs, Fv, v_s, sigma0, sigma1 (eqs. 68-70); ``stick_slip`` Fc, Fs and
-  stick_band;
+  stick_band; ``rest_velocity`` (the stiction reading) only under ``rk4_events`` with a
+  model that can stick;
 - observer and predictor: only with ``observer.compensation`` on (without it the estimate
   never reaches u); then ``observer.alpha`` only with g = lncosh, ``observer.mu`` only with
-  g = power, ``predictor.N`` only for the predictors built on L(s) (not ``exact`` or
-  ``none``), ``predictor.coeffs`` only for ``general``;
+  g = power, ``observer.sign_eps`` only with a sign other than sgn, ``predictor.N`` only
+  for the predictors built on L(s) (not ``exact`` or ``none``), ``predictor.coeffs`` only
+  for ``general``;
 - reference: ``period`` for square and triangle waves, ``frequency`` for the sine,
   ``start`` for the step and the ramp, ``w_pc`` when the reference filter is on;
 - measurement: ``seed`` only with noise, ``interp`` only with a delay (true or assumed)
   and a fixed-step method (``rk4_events`` reads its delay line by its own interpolation);
-- ``observer.bound_on`` only with a bound (``observer.a_max``); ``solver.rest_velocity``
-  only for ``rk4_events`` with a friction model that can stick.
+- ``observer.bound_on`` only with a bound (``observer.a_max``).
 
 Without compensation the observer still runs as a monitor: the logged a_hat, e, v_hat and
 e_v and the metric ``final_abs_e`` depend on its parameters although the row shows them
@@ -43,7 +44,8 @@ FRICTION_USES = {
     "stick_slip": ("Fc", "Fs", "stick_band"),
 }
 
-#: Friction models with a stuck mode (fcomp.blocks.friction.can_stick).
+#: Friction models with a stuck mode (fcomp.blocks.friction.can_stick): the stiction
+#: reading friction.rest_velocity acts on them, under rk4_events.
 STICKING_MODELS = ("coulomb", "coulomb_viscous", "stick_slip")
 
 #: Predictors that read the delayed velocity through no L(s) filter.
@@ -66,7 +68,8 @@ def unused(p: SimParams) -> set[str]:
     uses = set(FRICTION_USES[fr.model])
     if uses:
         uses |= {"fc_ramp", "fc_step"} | ({"fc_step_time"} if fr.fc_step != 0 else set())
-    out |= {f"friction.{n}" for n, _ in fr if n != "model" and n not in uses}
+    out |= {f"friction.{n}" for n, _ in fr
+            if n not in ("model", "rest_velocity") and n not in uses}
     if not p.observer.compensation:
         out |= {f"observer.{n}" for n, _ in p.observer if n != "compensation"}
         out |= {f"predictor.{n}" for n, _ in p.predictor}
@@ -74,6 +77,7 @@ def unused(p: SimParams) -> set[str]:
         g = p.observer.g
         out |= {"observer.alpha"} if g != "lncosh" else set()
         out |= {"observer.mu"} if g != "power" else set()
+        out |= {"observer.sign_eps"} if p.observer.sign == "sgn" else set()
         if p.predictor.name in NO_FILTER_PREDICTORS:
             out.add("predictor.N")
         if p.predictor.name != "general":
@@ -91,7 +95,7 @@ def unused(p: SimParams) -> set[str]:
     if p.observer.a_max is None:
         out.add("observer.bound_on")
     if not (events and fr.model in STICKING_MODELS):
-        out.add("solver.rest_velocity")
+        out.add("friction.rest_velocity")
     return out
 
 

@@ -9,12 +9,14 @@ a column per value of the config's column axis (T_d for the paper's tables).
   ✓ marks a cell within the reproduction tolerance, and the paper's footnote mark (*, •,
   †) follows our value where the cell used a reduced N; ‡ marks a cell that moves by more
   than fcomp.stepcheck.STEP_TOLERANCE at half the step (``fcomp sweep --check-step``), with
-  a line under the tables. Text tables fit a width (the
+  a line under the tables; § marks a cell with no single value under the conditioning
+  check (``fcomp sweep --check-conditioning``), printed as our range, with ∈ where the
+  paper's value lies in it. Text tables fit a width (the
   terminal's): row names wrap inside their column and, when even that is too wide, the
   columns are split over several tables; a row is never broken across lines.
 - ``latex``: pandas' Styler with booktabs rules and the metrics as grouped column heads.
 - ``csv``: the long form, one line per cell (result, row, row axes, column, metric, ours,
-  paper, diff, within, marker, N, status).
+  paper, diff, status, within, marker, step_diff, conditioned, low, high, in_range, N).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import pandas as pd
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from fcomp import robust, store
+from fcomp.conditioning import TOLERANCE as CONDITION_TOLERANCE
 from fcomp.errors import ParameterError, lower_first
 from fcomp.paper import TOLERANCE, published
 from fcomp.registry import REPORT_FORMATS as FORMATS
@@ -46,6 +49,14 @@ PAPER_N = 100.0
 
 #: The mark of a cell that is not converged in the solver's step (fcomp.stepcheck).
 STEP_MARK = "‡"
+
+#: The mark of a cell with no single value under the conditioning check
+#: (fcomp.conditioning): the cell shows our range instead.
+RANGE_MARK = "§"
+
+#: The mark of an ill-conditioned cell whose range holds the paper's value (within
+#: tolerance of it).
+IN_RANGE = "∈"
 
 #: Narrowest a wrapped row-name column gets, in characters.
 MIN_ROW_WIDTH = 24
@@ -124,7 +135,30 @@ def footnotes(paper_table: int | None) -> dict[float, str]:
 
 
 def _mark(rec: Any, marks: dict[float, str]) -> str:
-    return _n_mark(rec, marks) + (STEP_MARK if _moves(rec) else "")
+    return (_n_mark(rec, marks) + (STEP_MARK if _moves(rec) else "")
+            + (RANGE_MARK if _ill(rec) else ""))
+
+
+def _ill(rec: Any) -> bool:
+    """Whether a cell has no single value under the conditioning check."""
+    return rec.get("conditioned") is False
+
+
+def _ours(rec: Any) -> str:
+    """Our value, or our range 'low-high' for a cell with no single value."""
+    if _ill(rec):
+        return range_text(rec["low"], rec["high"])
+    return number(rec["ours"])
+
+
+def range_text(low: float, high: float) -> str:
+    """'1.07-38.37': a range with two decimals, or as many more (up to four) as it takes
+    for its ends to differ ('0.995-0.997')."""
+    for digits in (2, 3, 4):
+        a, b = f"{low:.{digits}f}", f"{high:.{digits}f}"
+        if a != b:
+            break
+    return f"{a}-{b}"
 
 
 def _moves(rec: Any) -> bool:
@@ -152,14 +186,38 @@ def step_note(long: pd.DataFrame) -> str:
             "converged in the solver's step")
 
 
+def conditioning_note(long: pd.DataFrame) -> str:
+    """The line under the tables of a result swept with --check-conditioning, '' for one
+    not checked."""
+    if "conditioned" not in long or not long["conditioned"].notna().any():
+        return ""
+    checked = int(long["conditioned"].notna().sum())
+    ill = int((long["conditioned"] == False).sum())  # noqa: E712 (None is not False)
+    what = (f"{RANGE_MARK} no single value: our range (least-largest) over the run and its "
+            "perturbed runs of --check-conditioning (half step, 1e-12 to 1e-6 m/s of noise "
+            "on v_o, the stiction reading toggled), which move it by more than "
+            f"{tolerance_text(CONDITION_TOLERANCE)}")
+    if not ill:
+        return (f"conditioning checked (--check-conditioning): all {checked} checked cells "
+                f"have one value to {tolerance_text(CONDITION_TOLERANCE)}")
+    paper = ""
+    if long["paper"].notna().any():
+        inside = int(long["in_range"].sum())
+        paper = f"; {IN_RANGE} the paper's value in our range ({inside} of {ill})"
+    return f"{what}: {ill} of {checked} checked cells{paper}"
+
+
 def cell_parts(rec: Any, has_paper: bool, marks: dict[float, str]) -> tuple[str, ...]:
     """The parts of a cell: (ours, N mark, paper, difference, within mark), or (status,)
-    for a run that did not end ok."""
+    for a run that did not end ok; a cell with no single value shows our range, no
+    difference and IN_RANGE where the paper's value lies in it."""
     if rec["status"] != "ok":
         return (str(rec["status"]),)
-    ours, mark = number(rec["ours"]), _mark(rec, marks)
+    ours, mark = _ours(rec), _mark(rec, marks)
     if not has_paper or math.isnan(rec["paper"]):
         return (ours, mark, "", "", "")
+    if _ill(rec):
+        return (ours, mark, number(rec["paper"]), "", IN_RANGE if rec["in_range"] else "")
     diff = "" if math.isnan(rec["diff"]) else number(rec["diff"], signed=True)
     return (ours, mark, number(rec["paper"]), diff, WITHIN if rec["within"] else "")
 
@@ -214,6 +272,10 @@ def _legend(long: pd.DataFrame, marks: dict[float, str]) -> str:
         tol = tolerance_text(TOLERANCE, ", ")
         parts.append(f"cells: ours (paper difference); {WITHIN} within tolerance "
                      f"(rise, settling, steady state: {tol})")
+    ok = long[long["status"] == "ok"]
+    if ok["ours"].isna().any():
+        parts.append("— no value (a response that never stays in the settling band, or "
+                     "never rises through its levels)")
     used = {m for n, m in marks.items() if n in set(long["N"].dropna().astype(float))}
     if used:
         parts.append("N = 100 except " + ", ".join(
@@ -245,7 +307,7 @@ def render(long: pd.DataFrame, layout: TableLayout, fmt: str, title: str,
             out.append(_text_tables(name, rows, header, body, width))
     top = [f"### {title}", ""] if fmt == "markdown" else [textwrap.fill(title, width or 10_000)]
     tail = [textwrap.fill(line, width) if width and fmt == "text" else line
-            for line in (legend, step_note(long)) if line]
+            for line in (legend, step_note(long), conditioning_note(long)) if line]
     return "\n".join(top + ([""] if fmt != "markdown" else []) + out + tail) + "\n"
 
 
@@ -303,11 +365,14 @@ def _tex_cell(rec: Any, has_paper: bool, marks: dict[float, str]) -> str:
     tex_mark = {"*": "$^{*}$", "•": "$^{\\bullet}$", "†": "$^{\\dagger}$"}.get(
         mark, f"$^{{\\mathrm{{{mark}}}}}$" if mark else "")
     tex_mark += "$^{\\ddagger}$" if _moves(rec) else ""
-    ours = number(rec["ours"]).replace("—", "--")
+    tex_mark += "$^{\\S}$" if _ill(rec) else ""
+    ours = _ours(rec).replace("—", "--")
     ours = f"\\textbf{{{ours}}}" if rec["within"] else ours
     if not has_paper or math.isnan(rec["paper"]):
         return ours + tex_mark
     diff = "" if math.isnan(rec["diff"]) else f" {number(rec['diff'], signed=True)}"
+    if _ill(rec):
+        diff = " $\\in$" if rec["in_range"] else ""
     return f"{ours}{tex_mark} ({number(rec['paper'])}{diff})"
 
 
@@ -324,8 +389,8 @@ def _latex(long: pd.DataFrame, layout: TableLayout, title: str,
     table = pd.concat(frames, axis=1)
     styler = table.style.format_index(escape="latex", axis=0)
     legend = _legend(long, marks).replace(WITHIN, "bold:")
-    note = step_note(long)
-    caption = ". ".join(filter(None, [title, legend, note]))
+    caption = ". ".join(filter(None, [title, legend, step_note(long),
+                                      conditioning_note(long)]))
     return styler.to_latex(hrules=True, multicol_align="c", column_format="l" + "r" * table.shape[1],
                            caption=_tex_escape(caption), position_float="centering",
                            environment="table")
@@ -334,7 +399,7 @@ def _latex(long: pd.DataFrame, layout: TableLayout, title: str,
 def _tex_escape(text: str) -> str:
     for a, b in (("\\", "\\textbackslash{}"), ("_", "\\_"), ("%", "\\%"), ("&", "\\&"),
                  ("#", "\\#"), ("•", "$\\bullet$"), ("†", "$\\dagger$"), ("*", "$^{*}$"),
-                 (STEP_MARK, "$\\ddagger$")):
+                 (STEP_MARK, "$\\ddagger$"), (RANGE_MARK, "\\S{}"), (IN_RANGE, "$\\in$")):
         text = text.replace(a, b)
     return text
 
@@ -342,8 +407,15 @@ def _tex_escape(text: str) -> str:
 def _title(meta: "ResultMeta", long: pd.DataFrame) -> str:
     title = meta.name
     if meta.paper_table:
-        title += (f" vs paper Table {meta.paper_table}: {int(long['within'].sum())} of "
-                  f"{len(long)} cells within tolerance")
+        within = int(long["within"].sum())
+        ill = int((long["conditioned"] == False).sum())  # noqa: E712 (None is not False)
+        if ill:
+            title += (f" vs paper Table {meta.paper_table}: {within} of {len(long) - ill} "
+                      f"cells with one value within tolerance; {ill} cells with no single "
+                      f"value, the paper's in our range in {int(long['in_range'].sum())}")
+        else:
+            title += (f" vs paper Table {meta.paper_table}: {within} of "
+                      f"{len(long)} cells within tolerance")
     return title
 
 

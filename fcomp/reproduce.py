@@ -1,8 +1,11 @@
 """The reproduction check: every cell of a paper-table result against the published value.
 
 A cell is within tolerance when |ours - paper| <= fcomp.paper.TOLERANCE[metric] (0.05 s on
-rise and settling times, 0.01 on steady-state values). Against a baseline (the committed
-results/), a cell that was within tolerance there and is outside now is a regression.
+rise and settling times, 0.01 on steady-state values). A cell that the conditioning check
+(fcomp.conditioning) finds without a single value is counted apart: it has no number to
+compare, only a range, and the check says whether the paper's value lies in it. Against a
+baseline (the committed results/), a cell that was within tolerance there and is outside
+now is a regression.
 """
 
 from __future__ import annotations
@@ -47,7 +50,14 @@ def check(root: Path, baseline: Path | None = None,
     regressions = 0
     for name, c in ours.items():
         n_in = int(c["within"].sum())
-        lines.append(f"{name}: {n_in}/{len(c)} cells within tolerance")
+        ill = c[c["conditioned"] == False]  # noqa: E712 (None: not checked)
+        if ill.empty:
+            lines.append(f"{name}: {n_in}/{len(c)} cells within tolerance")
+        else:
+            inside = int(ill["in_range"].sum())
+            lines.append(f"{name}: {n_in}/{len(c) - len(ill)} cells with one value within "
+                         f"tolerance; {len(ill)} cells with no single value (the paper's "
+                         f"value inside our range in {inside}, outside in {len(ill) - inside})")
         key = ["row", "column", "metric"]
         if name in base:
             merged = c.merge(base[name][key + ["within"]], on=key, suffixes=("", "_base"))
@@ -56,8 +66,14 @@ def check(root: Path, baseline: Path | None = None,
                 lines.append(f"  REGRESSION {rec.row} {rec.axis}={rec.column:g} {rec.metric}: "
                              f"ours {rec.ours:.3f}, paper {rec.paper:.2f}")
             regressions += len(lost)
-        for rec in (c if every else c[~c["within"]]).itertuples():
+        single = c[c["conditioned"] != False]  # noqa: E712
+        for rec in (single if every else single[~single["within"]]).itertuples():
             mark = "within " if rec.within else "outside"
             lines.append(f"  {mark} {rec.row} {rec.axis}={rec.column:g} {rec.metric}: "
                          f"ours {rec.ours:.3f}, paper {rec.paper:.2f} ({rec.diff:+.3f})")
+        for rec in ill.itertuples():
+            where = "inside" if rec.in_range else "outside"
+            lines.append(f"  no single value {rec.row} {rec.axis}={rec.column:g} "
+                         f"{rec.metric}: ours {rec.low:.3f}-{rec.high:.3f}, paper "
+                         f"{rec.paper:.2f} ({where} our range)")
     return lines, regressions

@@ -31,6 +31,7 @@ import pandas as pd
 
 from fcomp import outdir, robust, store
 from fcomp.backends import _backend, check_backend, choose_backend, effective_jobs
+from fcomp.conditioning import CHECK_LABEL, perturbed, with_spreads
 from fcomp.config import Experiment, Run
 from fcomp.errors import ParameterError
 from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, response_metrics
@@ -59,7 +60,8 @@ class SweepSummary:
     backend: str = ""  # how the runs ran ("sequential", "loky", ...), "" when none ran
     workers: int = 0
     others: int = 0  # runs another process computed while this sweep waited for them
-    checks: int = 0  # of total: runs again at half the step (--check-step, fcomp.stepcheck)
+    checks: int = 0  # of total: the runs of --check-step or --check-conditioning
+    checks_are: str = "at half the step"  # what those runs are, for the summary line
 
 
 @dataclass(frozen=True)
@@ -343,10 +345,13 @@ def sweep(
     only: dict[str, list[Any]] | None = None,
     responses: bool = True,
     check_step: bool = False,
+    check_conditioning: bool = False,
 ) -> SweepSummary:
     """Run every run of ``exp`` not yet in ``out/<name>`` (:func:`execute`), then merge
     the tables. ``check_step`` runs each of them again at half its step
     (:func:`step_checks`); the tables then hold the metrics' step differences.
+    ``check_conditioning`` runs each under the perturbations of fcomp.conditioning (the
+    half step among them); the tables then hold the metrics' spreads as well.
 
     Failures (diverged or error) of this sweep and of earlier, resumed ones are listed in
     the summary. ``only`` runs a subset (fcomp.selection); the tables are still those of
@@ -358,7 +363,7 @@ def sweep(
     start = time.perf_counter()
     whole, exp = exp, select(exp, only or {})
     target = checked_target(out, exp.name, jobs, backend, timeseries)
-    checks = step_checks(exp.runs) if check_step else []
+    checks = check_runs(exp.runs, check_step, check_conditioning)
     done = execute([*exp.runs, *checks], target, jobs=jobs, backend=backend, force=force,
                    timeseries=timeseries, scheduler=scheduler, progress=progress,
                    notify=notify, responses=responses)
@@ -370,45 +375,85 @@ def sweep(
     return SweepSummary(target, total, done.ran,
                         total - done.ran - done.others - done.remeasured,
                         tuple(failed), time.perf_counter() - start, done.remeasured,
-                        done.backend, done.workers, done.others, len(checks))
+                        done.backend, done.workers, done.others, len(checks),
+                        "perturbed" if check_conditioning else "at half the step")
+
+
+def _derived(runs: Sequence[Run], derive: Callable[[Run], list[Run]], option: str) -> list[Run]:
+    """The runs ``derive`` makes of each of ``runs`` that are not themselves among
+    ``runs``, each once; a ParameterError naming ``option`` and the run when one is refused
+    (a halved step of too many steps)."""
+    own = {r.run_hash for r in runs}
+    out: dict[str, Run] = {}
+    for r in runs:
+        try:
+            made = derive(r)
+        except ParameterError as exc:
+            raise ParameterError(f"{option}: {exc}") from None
+        for d in made:
+            if d.run_hash not in own:
+                out.setdefault(d.run_hash, d)
+    return list(out.values())
 
 
 def step_checks(runs: Sequence[Run]) -> list[Run]:
     """The half-step run of each of ``runs`` (fcomp.stepcheck.halved) that is not itself one
     of ``runs``; a ParameterError naming the run when a halved step is refused (too many
     steps)."""
+    return _derived(runs, lambda r: [halved(r)], "--check-step")
+
+
+def conditioning_checks(runs: Sequence[Run]) -> list[Run]:
+    """The perturbed runs of each of ``runs`` (fcomp.conditioning.perturbed, the half-step
+    run among them) that are not themselves among ``runs``."""
+    return _derived(runs, perturbed, "--check-conditioning")
+
+
+def check_runs(runs: Sequence[Run], step: bool, conditioning: bool) -> list[Run]:
+    """The extra runs of a sweep's checks: the conditioning check's (which include the
+    half-step runs), or the step check's, or none."""
+    if conditioning:
+        return conditioning_checks(runs)
+    return step_checks(runs) if step else []
+
+
+def _stored_checks(runs: Sequence[Run], target: Path, derive: Callable[[Run], list[Run]]
+                   ) -> dict[str, list[tuple[Run, dict[str, Any]]]]:
+    """run_hash -> (derived run, its stored row) for each run of ``runs`` all of whose
+    derived runs (``derive``) are on disk, measured under the same conventions (read under
+    the lock); runs whose derivation is refused are left out."""
     own = {r.run_hash for r in runs}
-    out: dict[str, Run] = {}
+    if not any(p.stem not in own for p in store.run_dir(target).glob(f"*{store.RUN_SUFFIX}")):
+        return {}  # no file but the runs' own: no check to look for (deriving costs ~1 ms)
+    made: dict[str, list[Run]] = {}
     for r in runs:
-        try:
-            half = halved(r)
-        except ParameterError as exc:
-            raise ParameterError(f"--check-step: {exc}") from None
-        if half.run_hash not in own:
-            out.setdefault(half.run_hash, half)
-    return list(out.values())
+        with contextlib.suppress(ParameterError):  # a step that cannot be halved: no check
+            made[r.run_hash] = derive(r)
+    wanted = {d.run_hash: d for ds in made.values() for d in ds}
+    if not wanted:
+        return {}
+    rows = store.read_runs(target, set(wanted), {h: run_schema(d) for h, d in wanted.items()})
+    if rows.empty:
+        return {}
+    by_hash = {row["run_hash"]: row for row in rows.to_dict("records")
+               if row["metrics_hash"] == metrics_hash(wanted[row["run_hash"]].metrics)}
+    return {h: [(d, by_hash[d.run_hash]) for d in ds] for h, ds in made.items()
+            if ds and all(d.run_hash in by_hash for d in ds)}
 
 
 def _step_check_rows(runs: Sequence[Run], target: Path) -> dict[str, dict[str, Any]]:
-    """run_hash -> the stored row of its half-step run, measured under the same
-    conventions, for the runs of ``runs`` that have one on disk (read under the lock)."""
-    own = {r.run_hash for r in runs}
-    if not any(p.stem not in own for p in store.run_dir(target).glob(f"*{store.RUN_SUFFIX}")):
-        return {}  # no file but the runs' own: no check to look for (halving costs ~1 ms)
-    halves = {}
-    for r in runs:
-        with contextlib.suppress(ParameterError):  # a step that cannot be halved: no check
-            halves[r.run_hash] = halved(r)
-    if not halves:
-        return {}
-    rows = store.read_runs(target, {h.run_hash for h in halves.values()},
-                           {h.run_hash: run_schema(h) for h in halves.values()})
-    if rows.empty:
-        return {}
-    by_hash = {row["run_hash"]: row for row in rows.to_dict("records")}
-    return {h: by_hash[half.run_hash] for h, half in halves.items()
-            if half.run_hash in by_hash
-            and by_hash[half.run_hash]["metrics_hash"] == metrics_hash(half.metrics)}
+    """run_hash -> the stored row of its half-step run, for the runs of ``runs`` that have
+    one on disk."""
+    found = _stored_checks(runs, target, lambda r: [halved(r)])
+    return {h: pairs[0][1] for h, pairs in found.items()}
+
+
+def _conditioning_rows(runs: Sequence[Run], target: Path
+                       ) -> dict[str, list[tuple[str, dict[str, Any]]]]:
+    """run_hash -> (perturbation, stored row) of each perturbed run, for the runs of
+    ``runs`` whose perturbed runs are all on disk."""
+    found = _stored_checks(runs, target, perturbed)
+    return {h: [(d.labels[CHECK_LABEL], row) for d, row in pairs] for h, pairs in found.items()}
 
 
 def _failure_line(exp: Experiment, row) -> str:
@@ -433,6 +478,7 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
         df = df.drop(columns="_order").reset_index(drop=True)
         df[CASE] = df["run_hash"].map(cases)
         df = with_step_diffs(df, _step_check_rows(exp.runs, target))
+        df = with_spreads(df, _conditioning_rows(exp.runs, target))
         if samples:  # a config with sampled axes: its table is the summary over the draws
             df[SAMPLE] = df["run_hash"].map(samples)
         meta = {"config": exp.source, "name": exp.name, "paper_table": exp.spec.paper_table,
@@ -445,4 +491,4 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
 
 
 __all__ = ["sweep", "execute", "checked_target", "plan", "run_one", "run_schema", "remeasure",
-           "merge", "step_checks", "choose_backend", "SweepSummary", "Execution", "Plan", "BACKENDS"]
+           "merge", "step_checks", "conditioning_checks", "check_runs", "choose_backend", "SweepSummary", "Execution", "Plan", "BACKENDS"]

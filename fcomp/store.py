@@ -52,6 +52,7 @@ import pyarrow.parquet as pq
 from fcomp.errors import OutputError, ParameterError, RunFileWarning
 from fcomp.outdir import RUN_FOLDERS
 from fcomp.params import text_field_names
+from fcomp.conditioning import CHECK_HASHES
 from fcomp.stepcheck import CHECK_HASH
 
 META_KEY = b"fcomp"
@@ -520,11 +521,14 @@ def unreferenced(out: Path, keep: set[str]) -> list[Path]:
 
 def referenced(out: Path) -> set[str]:
     """The run hashes of a sweep's merged metrics.parquet (every run of its last sweep, and
-    the half-step runs of a step check, fcomp.stepcheck)."""
+    the half-step runs of a step check, fcomp.stepcheck, and the perturbed runs of a
+    conditioning check, fcomp.conditioning)."""
     df, _ = read_table(out / "metrics.parquet")
     hashes = set(df["run_hash"]) if "run_hash" in df else set()
     if CHECK_HASH in df:
         hashes |= {h for h in df[CHECK_HASH] if isinstance(h, str)}
+    if CHECK_HASHES in df:
+        hashes |= {h for hs in df[CHECK_HASHES] if isinstance(hs, str) for h in hs.split()}
     return hashes
 
 

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any, Iterable
 
 from pydantic import BaseModel, ConfigDict
 
+from fcomp.conditioning import CONDITIONED, HIGH, LOW, SPREAD, moves
 from fcomp.errors import ParameterError
 from fcomp.paper import CASE_LABELS, TOLERANCE
 from fcomp.stepcheck import SUFFIX as STEP_SUFFIX
@@ -119,10 +120,31 @@ def _published(index: dict | None, parts: dict, column: float, metric: str) -> t
     return index.get((parts[CASE], metric, round(float(column), 9), k), (math.nan, ""))
 
 
+def _conditioning(run: pd.Series, metric: str) -> tuple[bool | None, float, float]:
+    """(whether the cell has one value, the least and the largest value) under the
+    conditioning check (fcomp.conditioning): None and NaNs where its run is not checked."""
+    checked = run.get(CONDITIONED)
+    if checked is None or _norm(checked) is None or run["status"] != "ok":
+        return None, math.nan, math.nan
+    low, high = float(run[metric + LOW]), float(run[metric + HIGH])
+    return not moves(metric, float(run[metric + SPREAD])), low, high
+
+
+def in_range(paper: float, low: float, high: float, metric: str) -> bool:
+    """Whether a published value lies in our range [low, high], widened by the
+    reproduction's tolerance (fcomp.paper.TOLERANCE)."""
+    tol = TOLERANCE.get(metric, 0.0)
+    return not math.isnan(paper) and low - tol <= paper <= high + tol
+
+
 def cells(df: pd.DataFrame, layout: TableLayout, pub: pd.DataFrame | None = None) -> pd.DataFrame:
     """Long form: one row per table cell with ours and, if ``pub`` is given, the published
     value, the difference, whether it is within tolerance and the paper's footnote marker;
     ``N`` is the run's predictor.N (None where the predictor does not act).
+
+    Under a conditioning check, ``conditioned`` says whether the cell has one value (None:
+    not checked), ``low`` and ``high`` give our range; a cell without one value is never
+    ``within`` tolerance, ``in_range`` says whether the paper's value lies in our range.
     Table rows appear in the order of their first run (config order)."""
     import pandas as pd
 
@@ -136,14 +158,17 @@ def cells(df: pd.DataFrame, layout: TableLayout, pub: pd.DataFrame | None = None
             ours = float(run[metric])
             paper, marker = _published(index, parts, column, metric)
             diff = ours - paper if not (math.isnan(paper) or math.isnan(ours)) else math.nan
+            conditioned, low, high = _conditioning(run, metric)
             out.append({
                 "row": row_label(key, layout), **parts, "column": column, "metric": metric,
                 "ours": ours, "paper": paper, "diff": diff, "status": run["status"],
-                "within": (abs(diff) <= TOLERANCE.get(metric, 0.0)
-                           if not math.isnan(diff) else False),
+                "within": (conditioned is not False and not math.isnan(diff)
+                           and abs(diff) <= TOLERANCE.get(metric, 0.0)),
                 "marker": marker,
                 # value at h/2 - value at h (fcomp.stepcheck), NaN when not checked
                 "step_diff": float(run.get(metric + STEP_SUFFIX, math.nan)),
+                "conditioned": conditioned, "low": low, "high": high,
+                "in_range": conditioned is False and in_range(paper, low, high, metric),
                 "N": _norm(run.get("predictor.N")),
             })
     long = pd.DataFrame(out)

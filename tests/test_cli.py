@@ -144,7 +144,7 @@ def test_run_prints_json_metrics_and_rejects_bad_sets(tmp_path):
     m = json.loads(res.output)
     assert m["status"] == "ok" and m["rise_time"] == pytest.approx(0.568, abs=2e-3)
     assert (tmp_path / "run.png").stat().st_size > 1000
-    res = runner.invoke(app, ["run", "--set", "observer.gain=3"])
+    res = runner.invoke(app, ["run", "--set", "observer.kk=3"])
     assert res.exit_code == 2 and "observer.k" in res.output
 
 

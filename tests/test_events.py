@@ -123,12 +123,15 @@ def _cell(table: str, case: str, k: float, delay: float, **base):
     return run
 
 
-@pytest.mark.parametrize("case, k, delay", [("pade1", 5.0, 0.2), ("heun", 1.0, 0.2),
-                                            ("none", 5.0, 0.2)])
-def test_a_table2_cell_has_one_answer(case, k, delay):
+@pytest.mark.parametrize("case, k, delay, base", [
+    # with the default (no stiction reading) this cell has no single value: the sign of a
+    # creeping v_hat decides it (tests/test_conditioning.py); with the reading it has one
+    ("pade1", 5.0, 0.2, {"friction.rest_velocity": 1e-9}),
+    ("heun", 1.0, 0.2, {}), ("none", 5.0, 0.2, {})])
+def test_a_table2_cell_has_one_answer(case, k, delay, base):
     """Cells of Table 2 that plain RK4 gives no limit for (settling times moving by seconds
     between h and h/2): with rk4_events the metrics at h and h/2 agree to 0.01 s / 0.001."""
-    run = _cell("table2", case, k, delay, **{"solver.method": "rk4_events"})
+    run = _cell("table2", case, k, delay, **{"solver.method": "rk4_events", **base})
     out = []
     for h in (1e-3, 5e-4):
         p = run.params.model_copy(update={"solver": run.params.solver.model_copy(

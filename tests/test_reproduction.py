@@ -32,8 +32,9 @@ IGNORE = ["wall_time", "fcomp_version"]
 @pytest.fixture(scope="module")
 def fresh(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("reproduction")
-    for name in ("table2", "table3"):
-        sweep(config.load(ROOT / "configs" / f"{name}.toml"), out, jobs=2)
+    for name in ("table2", "table3"):  # as make reproduce sweeps them (about 2 min)
+        sweep(config.load(ROOT / "configs" / f"{name}.toml"), out, jobs=2,
+              check_conditioning=True)
     return out
 
 

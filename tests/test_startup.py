@@ -92,8 +92,14 @@ def test_help_lists_the_choices_and_keeps_brackets():
 
 
 def test_shell_completion_can_be_shown_and_installed():
-    res = runner.invoke(app, ["--show-completion", "bash"])
-    assert res.exit_code == 0 and "complete" in res.output
+    # the console script in a process of its own, as a shell runs it: in this process the
+    # completion machinery reads state that earlier tests leave behind (it exited 1 in the
+    # whole suite and passed alone)
+    fcomp = Path(sys.executable).with_name("fcomp")
+    res = subprocess.run([str(fcomp), "--show-completion", "bash"], capture_output=True,
+                         text=True, timeout=60)
+    assert res.returncode == 0 and "complete -o default -F _fcomp_completion fcomp" in res.stdout, \
+        res.stderr
     assert "--install-completion" in runner.invoke(app, ["--help"]).output
 
 

@@ -13,9 +13,10 @@ from __future__ import annotations
 import math
 
 from fcomp.jit import njit
-from fcomp.registry import G_FUNCTION
+from fcomp.registry import G_FUNCTION, SIGN
 
 LNCOSH, POWER, QUADRATIC = G_FUNCTION["lncosh"], G_FUNCTION["power"], G_FUNCTION["quadratic"]
+SGN, DEADBAND, TANH = SIGN["sgn"], SIGN["deadband"], SIGN["tanh"]
 _LN2 = math.log(2.0)
 
 
@@ -48,6 +49,21 @@ def g_prime(code: int, v: float, k: float, alpha: float, mu: float) -> float:
         return k
     if v < 0.0:
         return -k
+    return 0.0
+
+
+@njit(inline=True)
+def compensation_sign(p, v_hat: float) -> float:
+    """The sign of v_hat in u = u_c + M a_hat sgn(v_hat) and in eq. (32): sgn with
+    sgn(0) = 0 as printed; or, with observer.sign, 0 inside the dead band |v_hat| < eps,
+    or the smooth tanh(v_hat / eps). Both variants tend to sgn as eps -> 0."""
+    if p.observer_sign == TANH:
+        return math.tanh(v_hat / p.observer_sign_eps)
+    band = p.observer_sign_eps if p.observer_sign == DEADBAND else 0.0
+    if v_hat > band:
+        return 1.0
+    if v_hat < -band:
+        return -1.0
     return 0.0
 
 
