@@ -133,7 +133,12 @@ def response_metrics(params: SimParams, response: dict[str, np.ndarray],
 
 
 def result_metrics(result, conventions: Metrics | None = None) -> dict[str, float]:
-    """Metrics of a :class:`fcomp.simulate.SimResult` (all NaN unless it ended ok)."""
+    """Metrics of a :class:`fcomp.simulate.SimResult` (all NaN unless it ended ok), under
+    ``conventions``; by default fcomp.params.Metrics(): the response x, rise time from 10 %
+    to 90 %, settling band 2 % held at least 1 s before the end, both relative to the
+    final value (the last sample). The paper's Tables 2 and 3 use a 1 % band: their
+    configs set metrics.settle_band = 0.01, and fcomp.config.single returns a cell's
+    conventions with its parameters (``params, conventions = single("table3", ...)``)."""
     if result.status != "ok":
         return empty_metrics()
     return response_metrics(result.params, result.data, conventions)

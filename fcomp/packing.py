@@ -49,6 +49,22 @@ NSTATE = len(STATE)
 #: Columns of the log, one row every ``log_every`` steps.
 LOG_COLUMNS = ("t", "r", "r_f", "x", "x_o", "v", "v_o", "v_hat", "u", "F", "a_hat", "e", "e_v")
 NLOG = len(LOG_COLUMNS)
+#: What each log column is, and its unit (help(simulate), the units of stored series).
+LOG_MEANING = {
+    "t": ("time", "s"),
+    "r": ("reference r(t)", "m"),
+    "r_f": ("filtered reference, H_p(s) r", "m"),
+    "x": ("position", "m"),
+    "x_o": ("measured position x(t - T_d)", "m"),
+    "v": ("velocity", "m/s"),
+    "v_o": ("measured velocity v(t - T_d)", "m/s"),
+    "v_hat": ("predicted velocity", "m/s"),
+    "u": ("force applied to the mass, compensation included", "N"),
+    "F": ("friction force", "N"),
+    "a_hat": ("friction estimate", "m/s^2"),
+    "e": ("friction-estimation error Fc/M - a_hat", "m/s^2"),
+    "e_v": ("velocity-prediction error v - v_hat", "m/s"),
+}
 
 #: Signals kept in the delay line: the plant's x and v (measured through the true delay)
 #: and the Smith models' v_m and x_m2 (delayed by the assumed delay).

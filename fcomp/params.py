@@ -53,7 +53,8 @@ class Friction(BaseModel):
     """Friction acting on the mass: Coulomb (eq. 2), LuGre (eqs. 68-70) and variants."""
 
     model_config = _STRICT
-    model: _names("friction.model") = "coulomb"
+    model: _names("friction.model") = Field(
+        "coulomb", description="friction law: eq. (2), LuGre eqs. (68)-(70), or a variant")
     Fc: float = Field(4.0, ge=0, allow_inf_nan=False, description="Coulomb level [N]")
     Fs: float = Field(4.7, ge=0, allow_inf_nan=False, description="stick (break-away) level [N]")
     Fv: float = Field(0.4, ge=0, allow_inf_nan=False, description="viscous coefficient [Ns/m]")
@@ -74,14 +75,16 @@ class Controller(BaseModel):
     """Smith-predictor velocity and position loops, eqs. (55)-(66)."""
 
     model_config = _STRICT
-    form: _names("controller.form") = "step"
-    Kp: float = Field(5.0, gt=0, allow_inf_nan=False, description="position pole (Table 1)")
-    Kv: float = Field(15.0, gt=0, allow_inf_nan=False, description="velocity pole (Table 1)")
+    form: _names("controller.form") = Field(
+        "step", description="step tracking eqs. (55)-(57), ramp tracking (58)-(60), or "
+                            "open_loop (no feedback: r(t) is the applied force)")
+    Kp: float = Field(5.0, gt=0, allow_inf_nan=False, description="position pole [1/s] (Table 1)")
+    Kv: float = Field(15.0, gt=0, allow_inf_nan=False, description="velocity pole [1/s] (Table 1)")
     assumed_delay: float | None = Field(
         None,
         ge=0,
         allow_inf_nan=False,
-        description="delay in the Smith models and predictor; None = measurement.delay",
+        description="delay in the Smith models and predictor [s]; unset = measurement.delay",
     )
 
 
@@ -89,12 +92,14 @@ class Reference(BaseModel):
     """The reference r(t) and the reference filter H_p(s) = 1/(1 + s/w_pc), eq. (67)."""
 
     model_config = _STRICT
-    kind: _names("reference.kind") = "step"
-    amplitude: float = Field(1.0, allow_inf_nan=False, description="[m], ramp: slope [m/s]")
+    kind: _names("reference.kind") = Field(
+        "step", description="reference signal r(t)")
+    amplitude: float = Field(1.0, allow_inf_nan=False,
+                             description="step size [m]; ramp: slope [m/s]")
     start: float = Field(0.0, ge=0, allow_inf_nan=False, description="step/ramp start [s]")
     period: float = Field(10.0, gt=0, allow_inf_nan=False, description="square/triangle [s]")
     frequency: float = Field(0.5, gt=0, allow_inf_nan=False, description="sine [Hz]")
-    filter: bool = True
+    filter: bool = Field(True, description="reference filter H_p(s) on")
     w_pc: float = Field(3.0, gt=0, allow_inf_nan=False, description="cut-off [rad/s] (Table 1)")
 
 
@@ -102,14 +107,16 @@ class Observer(BaseModel):
     """The friction observer of eqs. (32)-(33) and the compensation u_c + M*a_hat*sgn(v_hat)."""
 
     model_config = _STRICT
-    g: _names("observer.g") = "lncosh"
+    g: _names("observer.g") = Field(
+        "lncosh", description="observer function g(v), eqs. (32)-(33)")
     k: float = Field(1.0, ge=0, allow_inf_nan=False, description="observer gain")
-    alpha: float = Field(1.0, gt=0, allow_inf_nan=False, description="lncosh slope")
-    mu: float = Field(2.0, gt=0, allow_inf_nan=False, description="power exponent")
-    compensation: bool = True
+    alpha: float = Field(1.0, gt=0, allow_inf_nan=False, description="lncosh slope [s/m]")
+    mu: float = Field(2.0, gt=0, allow_inf_nan=False,
+                      description="power exponent (observer.g = power)")
+    compensation: bool = Field(True, description="add M*a_hat*sgn(v_hat) to the control")
     a_max: float | None = Field(
         None, gt=0, allow_inf_nan=False,
-        description="projection of a_hat onto [0, a_max] with anti-windup; None = off",
+        description="projection of a_hat onto [0, a_max] with anti-windup [m/s^2]; unset = off",
     )
     bound_on: Literal["estimate", "compensation"] = Field(
         "estimate",
@@ -128,7 +135,8 @@ class Predictor(BaseModel):
     """The velocity predictor of Figure 3 with derivatives through L(s) = sN/(s+N), eq. (26)."""
 
     model_config = _STRICT
-    name: _names("predictor.name") = "pade1"
+    name: _names("predictor.name") = Field(
+        "pade1", description="velocity predictor of Figure 3 (eqs. 23-31)")
     N: float = Field(100.0, gt=0, allow_inf_nan=False, description="derivative filter [rad/s]")
     coeffs: tuple[float, ...] = Field(
         (), strict=False, description="general: c_1..c_n multiplying L(s)^j (already including T_d^j)"
@@ -152,7 +160,8 @@ class Measurement(BaseModel):
 
     model_config = _STRICT
     delay: float = Field(0.1, ge=0, allow_inf_nan=False, description="T_d [s] (Table 1)")
-    interp: _names("measurement.interp") = "linear"
+    interp: _names("measurement.interp") = Field(
+        "linear", description="delayed value between stored samples")
     noise_x: float = Field(0.0, ge=0, allow_inf_nan=False, description="std of x_o noise [m]")
     noise_v: float = Field(0.0, ge=0, allow_inf_nan=False, description="std of v_o noise [m/s]")
     quant_x: float = Field(0.0, ge=0, allow_inf_nan=False, description="encoder step [m]")
@@ -164,10 +173,11 @@ class Solver(BaseModel):
     """Fixed-step integration (the paper's ode4) and logging."""
 
     model_config = _STRICT
-    method: _names("solver.method") = "rk4"
-    step: float = Field(1e-4, gt=0, allow_inf_nan=False, description="h [s]")
+    method: _names("solver.method") = Field("rk4", description="step method (rk4 = ode4)")
+    step: float = Field(1e-4, gt=0, allow_inf_nan=False, description="step h [s]")
     horizon: float = Field(40.0, gt=0, allow_inf_nan=False, description="simulated time [s]")
-    log_interval: float = Field(1e-3, gt=0, allow_inf_nan=False, description="[s]")
+    log_interval: float = Field(1e-3, gt=0, allow_inf_nan=False,
+                                description="interval of the logged time series [s]")
     bound: float = Field(1e6, gt=0, allow_inf_nan=False, description="divergence bound on |state|")
     rest_velocity: float = Field(
         1e-9, ge=0, allow_inf_nan=False,
@@ -180,7 +190,8 @@ class Metrics(BaseModel):
     """Step-response metric conventions (see fcomp.metrics)."""
 
     model_config = _STRICT
-    signal: Literal["x", "x_o"] = "x"
+    signal: Literal["x", "x_o"] = Field(
+        "x", description="the response measured: position x or measured x_o")
     rise_low: float = Field(0.1, ge=0, lt=1, description="rise time lower fraction")
     rise_high: float = Field(0.9, gt=0, le=1, description="rise time upper fraction")
     settle_band: float = Field(0.02, gt=0, lt=1, description="settling band, relative")
@@ -188,8 +199,11 @@ class Metrics(BaseModel):
         1.0, ge=0, allow_inf_nan=False,
         description="a settled response stays in the band at least this long before the end [s]",
     )
-    relative_to: Literal["final", "reference"] = "final"
-    final_window: float = Field(0.0, ge=0, allow_inf_nan=False, description="0 = last sample")
+    relative_to: Literal["final", "reference"] = Field(
+        "final", description="fractions of the final value or of the reference amplitude")
+    final_window: float = Field(
+        0.0, ge=0, allow_inf_nan=False,
+        description="steady state: the mean over this final window [s]; 0 = the last sample")
 
     @model_validator(mode="after")
     def _ordered(self) -> "Metrics":

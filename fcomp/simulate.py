@@ -161,9 +161,47 @@ def kernel_call(p: SimParams) -> tuple[Any, tuple]:
 
 
 def simulate(params: SimParams | dict[str, Any] | None = None) -> SimResult:
-    """Run one closed-loop simulation of Figure 1.
+    """Run one closed-loop simulation of Figure 1 and return its time series.
 
-    ``params`` is a SimParams, or a dict of (dotted) overrides of the Table 1 defaults.
+    ``params`` is a SimParams, or a dict of dotted overrides of the Table 1 defaults
+    (``{"observer.k": 3, "measurement.delay": 0.2}``; nested dicts work too), validated by
+    fcomp.params.make_params: an unknown key or a value out of range raises
+    fcomp.errors.ParameterError naming the key and the allowed values. The keys, their
+    defaults, units and allowed values are listed below (``fcomp params`` prints them with
+    their descriptions). A cell of a config's table (its case, its [[override]] blocks, its
+    metric conventions) comes from fcomp.config.single.
+
+    The first call in a process loads the kernel from numba's cache, or compiles it (a
+    minute or so after an install that did not warm it).
+
+    Returns a :class:`SimResult`:
+
+    - ``status``: "ok"; "diverged" (a state left solver.bound, at ``t_fail`` [s]; the log
+      ends there); "chattering" (solver.method = "rk4_events" only: switching instants
+      accumulate, at ``t_fail``). A run stopped by Ctrl-C raises KeyboardInterrupt.
+    - the log, one row every solver.log_interval: ``result["x"]``, ``result.t``,
+      ``result.to_pandas()``; its columns:
+{columns}
+    - ``wall_time`` [s] of the kernel, ``n_events`` (switching instants located by
+      rk4_events, else None), ``params`` (the validated SimParams).
+
+    Metrics (rise and settling times, ...) are fcomp.metrics.result_metrics(result,
+    conventions); without conventions it uses fcomp.params.Metrics(): 10-90 % rise time, a
+    2 % settling band held 1 s, relative to the final value. The paper's tables use a 1 %
+    band, which fcomp.config.single returns with the cell's parameters::
+
+        >>> from fcomp.config import single
+        >>> from fcomp.metrics import result_metrics
+        >>> params, conventions = single("table3", {"observer.k": 3,
+        ...                                      "measurement.delay": 0.2}, case="heun")
+        >>> r = simulate(params)
+        >>> r.status, round(result_metrics(r, conventions)["settling_time"], 2)
+        ('ok', 11.99)
+
+    Keys (dotted name, default [unit], allowed values; the metrics.* conventions are
+    fcomp.metrics.result_metrics', not simulate's):
+
+{keys}
     """
     p = params if isinstance(params, SimParams) else make_params(params)
     run, args = kernel_call(p)
@@ -175,3 +213,27 @@ def simulate(params: SimParams | dict[str, Any] | None = None) -> SimResult:
     n_events = int(out[3]) if len(out) > 3 else None
     data = {name: log[:rows, j] for j, name in enumerate(LOG_COLUMNS)}  # contiguous views
     return SimResult(p, data, STATUS_NAMES[int(status)], float(t_fail), wall, n_events=n_events)
+
+
+def _document(fn) -> None:
+    """Fill ``fn``'s docstring with the log's columns and the parameters' keys."""
+    from fcomp.catalog import describe
+    from fcomp.packing import LOG_MEANING
+
+    columns = "\n".join(f"      {name} [{unit}]: {meaning}"
+                        for name, (meaning, unit) in LOG_MEANING.items())
+    rows = [p for p in describe() if not p.name.startswith("metrics.")]  # result_metrics'
+    width = max(len(p.name) for p in rows)
+    keys = "\n".join(
+        f"    {p.name:<{width}}  {_default(p.default)}{f' [{p.unit}]' if p.unit else ''}: "
+        f"{p.allowed}" for p in rows)
+    fn.__doc__ = fn.__doc__.replace("{columns}", columns).replace("{keys}", keys)
+
+
+def _default(value: Any) -> str:
+    from fcomp.catalog import shown_default
+
+    return shown_default(value)
+
+
+_document(simulate)

@@ -18,6 +18,7 @@ not run. The console examples run whole sweeps: slow.
 from __future__ import annotations
 
 import doctest
+import json
 import os
 import re
 import shlex
@@ -122,9 +123,162 @@ def test_python_examples(path, sandbox):
             _run_pycon(text, sandbox, path.name)
 
 
+def _git(cwd: Path, *args: str) -> str:
+    return subprocess.run(["git", "-c", "user.name=fcomp", "-c", "user.email=fcomp@example.org",
+                           *args], cwd=cwd, capture_output=True, text=True, check=True).stdout
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("path", CONSOLE, ids=_ids(CONSOLE))
 def test_command_line_examples(path, sandbox):
+    """... and leave a checkout as it was: the sandbox is a git repository with the
+    checkout's .gitignore and the committed tables, clean after every example."""
+    shutil.copyfile(ROOT / ".gitignore", sandbox / ".gitignore")
+    _git(sandbox, "init", "-q")
+    _git(sandbox, "add", "-A")
+    _git(sandbox, "commit", "-q", "-m", "committed results")
     for lang, text in blocks(path):
         if lang == "console":
             _run_console(text, sandbox)
+    assert _git(sandbox, "status", "--porcelain") == "", f"{path.name}'s examples changed it"
+
+
+# --- numbers in the prose, against the files that hold them -------------------------------
+
+README = ROOT / "README.md"
+COMMITTED = ROOT / "results"
+
+
+def _committed(name: str):
+    import pandas as pd
+
+    return pd.read_parquet(COMMITTED / name / "metrics.parquet")
+
+
+def test_readme_library_example_prints_the_committed_table_cell():
+    """The library example (which test_python_examples runs) names a cell of a paper table
+    and prints its settling time: the committed metrics.parquet holds that value."""
+    text = next(t for lang, t in blocks(README) if lang == "pycon" and "single(" in t)
+    call = re.search(r'single\("(\w+)", \{"observer\.k": (\d+), "measurement\.delay": '
+                     r'([\d.]+)\},\s*\.\.\.\s*case="(\w+)"\)', text)
+    shown = re.search(r"\('ok', ([\d.]+)\)", text)
+    assert call and shown, text
+    name, k, delay, case = call[1], int(call[2]), float(call[3]), call[4]
+    df = _committed(name)
+    cell = df[(df["case"] == case) & (df["observer.k"] == k)
+              & ((df["measurement.delay"] - delay).abs() < 1e-12)]
+    assert len(cell) == 1
+    decimals = len(shown[1].split(".")[1])
+    assert round(float(cell["settling_time"].iloc[0]), decimals) == float(shown[1])
+    assert float(cell["metrics.settle_band"].iloc[0]) == 0.01  # the tables' band, not 2 %
+    prose = README.read_text()
+    assert f"{float(shown[1]):.{decimals}f} s is the cell of the committed" in prose
+
+
+def test_reproduction_counts_are_those_of_the_committed_results():
+    from fcomp.reproduce import paper_cells
+
+    cells = paper_cells(COMMITTED)
+    within = {name: (int(c["within"].sum()), len(c)) for name, c in cells.items()}
+    m = re.search(r"(\d+) of Table 2's (\d+) cells and (\d+) of Table 3's", README.read_text())
+    assert m, "README: the reproduction's counts"
+    assert (int(m[1]), int(m[2])) == within["table2"]
+    assert (int(m[3]), 126) == within["table3"]
+    summary = (ROOT / "docs" / "reproduction.md").read_text()
+    for table, label in (("table2", "Table 2 (Coulomb)"), ("table3", "Table 3 (LuGre)")):
+        c = cells[table]
+        row = re.search(rf"^\| {re.escape(label)} \| \*\*(\d+) / (\d+)\*\* \| (\d+) / 42 "
+                        r"\| (\d+) / 42 \| (\d+) / 42 \|$", summary, re.M)
+        assert row, label
+        per_metric = tuple(int(c[c["metric"] == m]["within"].sum())
+                           for m in ("rise_time", "settling_time", "steady_state"))
+        assert (int(row[1]), int(row[2])) == within[table]
+        assert tuple(map(int, row.groups()[2:])) == per_metric
+
+
+def test_readme_speed_numbers_are_the_benchmark_file():
+    """README's speed sentence against bench/results/bench.json and sweep_speed.json
+    (written by make bench)."""
+    bench = json.loads((ROOT / "bench" / "results" / "bench.json").read_text())
+    sweeps = json.loads((ROOT / "bench" / "results" / "sweep_speed.json").read_text())["sweeps"]
+    text = " ".join(README.read_text().split())
+    kernel = {k["friction"]: k for k in bench["kernel"]}
+    pure = {k["friction"]: k for k in bench["pure"]}
+    pyc = next(k for k in bench["pycontrol"] if k["friction"] == "lugre")
+    expected = {
+        r"(\d+) ns per RK4 step with LuGre friction": round(kernel["lugre"]["fcomp"]["cpu"]),
+        r"(\d+)x less than a plain Python loop": round(
+            pure["lugre"]["python"]["cpu"] / pure["lugre"]["fcomp"]["cpu"]),
+        r"(\d+)x less CPU than python-control": round(
+            pyc["python-control"]["cpu_per_s"] / pyc["fcomp rk4 h=1e-5"]["cpu_per_s"]),
+        r"the Table 3 sweep in ([\d.]+) s on 2 workers": round(
+            sweeps["table3"]["median_2"], 1),
+        r"or ([\d.]+) s with the exponential bristle step": round(
+            sweeps["table3_exp"]["median_2"], 2),
+    }
+    for pattern, value in expected.items():
+        m = re.search(pattern, text)
+        assert m, pattern
+        assert float(m[1]) == value, (pattern, value)
+
+
+def test_readme_table3_size_is_the_config():
+    from fcomp.config import load
+
+    exp = load(ROOT / "configs" / "table3.toml")
+    steps = exp.runs[0].params.solver.horizon / exp.runs[0].params.solver.step
+    m = re.search(r"(\d+) LuGre runs of ([\d,]+) event-located steps",
+                  " ".join(README.read_text().split()))
+    assert m and int(m[1]) == len(exp.runs) and int(m[2].replace(",", "")) == round(steps)
+
+
+def test_configs_md_csv_columns_are_the_report_header():
+    from fcomp.report import report
+
+    header = report(COMMITTED / "table2", "csv", None).splitlines()[0].split(",")
+    text = " ".join((ROOT / "docs" / "configs.md").read_text().split())
+    listed = re.search(r"`--format csv` one line per cell \((.*?)\)\.", text)
+    assert listed
+    names: list[str] = []
+    for name in listed[1].split(","):
+        name = name.strip()
+        names += ["case", "observer.k"] if name == "the row axes" else [name]  # table2's rows
+    assert names == header
+
+
+def test_toml_examples_are_valid():
+    """Every TOML block parses; one with a ``name`` is a whole config and loads."""
+    import tomllib
+
+    from fcomp.config import from_dict
+
+    for path in DOCS:
+        for lang, text in blocks(path):
+            if lang == "toml":
+                raw = tomllib.loads(text)
+                if "name" in raw:
+                    assert from_dict(raw, where=path.name).runs
+
+
+def test_simulate_help_lists_keys_units_statuses_and_an_example():
+    """help(simulate): every key with its unit and allowed values (Table 1's M = 5 kg and
+    T_d = 0.1 s among them), the statuses, the log's columns, and an example that runs."""
+    import pydoc
+
+    from fcomp import simulate
+
+    text = pydoc.render_doc(simulate, renderer=pydoc.plaintext)
+    for line in ("plant.M                   5 [kg]: number > 0",
+                 "measurement.delay         0.1 [s]: number >= 0",
+                 "friction.model            coulomb: none, coulomb, coulomb_viscous, lugre,"):
+        assert line in text
+    for status in ('"ok"', '"diverged"', '"chattering"', "KeyboardInterrupt"):
+        assert status in text
+    for column in ("t [s]", "x [m]", "u [N]", "a_hat [m/s^2]", "e_v [m/s]"):
+        assert f"      {column}: " in text
+    assert "metrics.settle_band" not in text.split("Keys (")[1]  # not simulate's
+    test = doctest.DocTestParser().get_doctest(simulate.__doc__, {"simulate": simulate},
+                                               "simulate", "simulate", 0)
+    runner = doctest.DocTestRunner(optionflags=FLAGS)
+    runner.run(test)
+    assert runner.tries == 5 and runner.failures == 0

@@ -1,0 +1,222 @@
+"""The parameters as a user reads them, from the pydantic models of fcomp.params: name,
+default, unit, allowed values and description (``fcomp params``, ``help(simulate)``), and
+a JSON Schema of a config file (``fcomp params --json-schema``) for editors that complete
+and check TOML (taplo, Even Better TOML: ``#:schema fcomp-config.schema.json`` on a
+config's first line).
+
+A unit is the first ``[...]`` of a field's description that holds no space (``[kg]``,
+``[m/s^2]``); a field without one has no unit (a gain, a count, a name).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import typing
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from fcomp.errors import ParameterError, nearest
+from fcomp.params import METRICS_SECTION, Metrics, SimParams
+
+_UNIT = re.compile(r"\[([^\]\s,]+)\]")
+
+
+@dataclass(frozen=True)
+class ParameterInfo:
+    """One parameter: its dotted name, default, unit ('' for none), allowed values and
+    description, as ``fcomp params`` prints them."""
+
+    name: str
+    default: Any
+    unit: str
+    allowed: str
+    description: str
+
+
+def _sections() -> list[tuple[str, type]]:
+    return [*((s, i.annotation) for s, i in SimParams.model_fields.items()),
+            (METRICS_SECTION, Metrics)]
+
+
+def _number(value: float) -> str:
+    return f"{value:g}"
+
+
+def _allowed(info) -> str:
+    """'lugre, coulomb, ...', 'true, false', '> 0', 'integer >= 0', 'a list of numbers'."""
+    ann = info.annotation
+    args = typing.get_args(ann)
+    optional = type(None) in args
+    if optional:
+        ann = next(a for a in args if a is not type(None))
+    if typing.get_origin(ann) is Literal:
+        text = ", ".join(typing.get_args(ann))
+    elif ann is bool:
+        text = "true, false"
+    elif typing.get_origin(ann) is tuple:
+        text = "a list of numbers"
+    else:
+        bounds = []
+        for m in info.metadata:
+            for attr, sign in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
+                if getattr(m, attr, None) is not None:
+                    bounds.append(f"{sign} {_number(getattr(m, attr))}")
+        kind = "integer" if ann is int else "number"
+        text = f"{kind} {', '.join(bounds)}" if bounds else f"any {kind}"
+    return f"{text}; unset by default" if optional else text
+
+
+def shown_default(value: Any) -> str:
+    if value is None:
+        return "unset"
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float):
+        return _number(value)
+    if isinstance(value, tuple):
+        return "[" + ", ".join(map(_number, value)) + "]"
+    return str(value)
+
+
+def describe(prefix: str = "") -> list[ParameterInfo]:
+    """Every parameter (simulation and metric conventions) whose dotted name is ``prefix``
+    or starts with ``prefix.`` (all of them for ""); an unknown prefix is a ParameterError
+    naming the sections."""
+    out = []
+    for section, model in _sections():
+        for name, info in model.model_fields.items():
+            dotted = f"{section}.{name}"
+            if prefix and dotted != prefix and not dotted.startswith(prefix + "."):
+                continue
+            desc = info.description or ""
+            unit = _UNIT.search(desc)
+            out.append(ParameterInfo(dotted, info.default, unit.group(1) if unit else "",
+                                     _allowed(info), desc))
+    if not out:
+        known = [s for s, _ in _sections()]
+        names = known + [p.name for p in describe()]
+        raise ParameterError(f"params {prefix}: no parameter named so or under it"
+                             f"{nearest(prefix, names)}; sections: {', '.join(known)}")
+    return out
+
+
+def listing(prefix: str = "", width: int | None = 100) -> str:
+    """The parameters as a text table: name, default, unit, allowed, description (the
+    description wrapped to fit ``width``; None for no limit)."""
+    from rich.console import Console
+    from rich.table import Table
+    from rich.text import Text
+
+    rows = describe(prefix)
+    table = Table(box=None, padding=(0, 1), show_edge=False, pad_edge=False)
+    table.add_column("name", no_wrap=True, min_width=max(len(p.name) for p in rows))
+    table.add_column("default", no_wrap=True)
+    table.add_column("unit", no_wrap=True)
+    table.add_column("allowed", ratio=2, overflow="fold")
+    table.add_column("description", ratio=3, overflow="fold")
+    for p in rows:
+        table.add_row(*map(Text, (p.name, shown_default(p.default), p.unit or "-",
+                                  p.allowed, p.description)))  # Text: [kg] is no markup
+    console = Console(width=width or 10_000, record=True, file=_Null(), color_system=None)
+    console.print(table)
+    return "\n".join(line.rstrip() for line in console.export_text().splitlines()) + "\n"
+
+
+class _Null:
+    def write(self, _: str) -> int:
+        return 0
+
+    def flush(self) -> None:
+        pass
+
+
+# --- JSON Schema of a config file --------------------------------------------------------
+
+#: The dialect of the schema written.
+SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
+
+
+def _field_schemas() -> dict[str, dict[str, Any]]:
+    """dotted name -> the JSON Schema of its value (pydantic's, with the unit)."""
+    out = {}
+    for section, model in _sections():
+        props = model.model_json_schema()["properties"]
+        for name, schema in props.items():
+            schema = dict(schema)
+            schema.pop("title", None)
+            if "anyOf" in schema:  # X | None: TOML has no null, so a value is an X
+                schema["anyOf"] = [s for s in schema["anyOf"] if s.get("type") != "null"]
+                if len(schema["anyOf"]) == 1:
+                    schema.update(schema.pop("anyOf")[0])
+            if schema.get("default", 0) is None:
+                schema.pop("default")
+            for key in ("default", "exclusiveMinimum", "minimum"):
+                if isinstance(schema.get(key), float) and not math.isfinite(schema[key]):
+                    schema.pop(key)
+            out[f"{section}.{name}"] = schema
+    return out
+
+
+def _parameters_schema(fields: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """A table of parameters: dotted keys ("friction.model" = "lugre") or sub-tables
+    ([base.friction] model = "lugre"), as fcomp.config reads both."""
+    sections: dict[str, dict[str, Any]] = {}
+    for dotted, schema in fields.items():
+        section, name = dotted.split(".", 1)
+        sections.setdefault(section, {})[name] = schema
+    props: dict[str, Any] = dict(fields)
+    for section, names in sections.items():
+        props[section] = {"type": "object", "properties": names, "additionalProperties": False}
+    return {"type": "object", "properties": props, "additionalProperties": False}
+
+
+def config_schema() -> dict[str, Any]:
+    """The JSON Schema of an experiment config file (docs/configs.md): its top-level keys,
+    [base] and [cases.NAME] with every parameter, [[sweep]] axes as lists of values (or
+    a distribution), [[override]], [table] and [plot]."""
+    from fcomp.config import ConfigFile
+    from fcomp.sampling import DISTRIBUTIONS
+
+    fields = _field_schemas()
+    params = _parameters_schema(fields)
+    distribution = {
+        "type": "object", "minProperties": 1, "maxProperties": 1,
+        "properties": {k: {"type": "array", "items": {"type": "number"}, "minItems": 2,
+                           "maxItems": 2, "description": meaning}
+                       for k, (meaning, _) in DISTRIBUTIONS.items()},
+        "additionalProperties": False,
+    }
+    axes: dict[str, Any] = {
+        "case": {"type": "array", "items": {"type": "string"}, "minItems": 1,
+                 "description": "names of [cases] presets"},
+        "samples": {"type": "integer", "minimum": 1, "description": "draws of the sampled axes"},
+        "seed": {"type": "integer", "minimum": 0, "description": "seed of the draws"},
+    }
+    for dotted, schema in fields.items():
+        axes[dotted] = {"anyOf": [{"type": "array", "items": schema, "minItems": 1},
+                                  distribution],
+                        "description": schema.get("description", "")}
+    block = {"type": "object", "properties": axes, "additionalProperties": False}
+    where = {"type": "object", "properties": {"case": {"type": "string"}, **fields},
+             "additionalProperties": False}
+    top = ConfigFile.model_json_schema()
+    props = top["properties"]
+    props["base"] = {**params, "description": "overrides of the Table 1 defaults"}
+    props["cases"] = {"type": "object", "additionalProperties": params,
+                      "description": "named parameter presets, chosen by the case axis"}
+    props["sweep"] = {"anyOf": [{"type": "array", "items": block, "minItems": 1}, block],
+                      "description": "blocks of axes; each block is a cartesian product"}
+    props["override"] = {"type": "array", "items": {
+        "type": "object", "required": ["where", "set"], "additionalProperties": False,
+        "properties": {"where": where, "set": params}}}
+    for name, prop in props.items():
+        prop.pop("title", None)
+    top.pop("title", None)
+    top["$defs"].pop("Override", None)
+    top.update({"$schema": SCHEMA_DIALECT, "title": "fcomp experiment config",
+                "description": "An fcomp experiment config (TOML), docs/configs.md"})
+    return top
+
+
+__all__ = ["ParameterInfo", "describe", "listing", "config_schema"]
