@@ -214,9 +214,9 @@ def config_schema() -> dict[str, Any]:
         prop.pop("title", None)
     top.pop("title", None)
     top["$defs"].pop("Override", None)
-    top.update({"$schema": SCHEMA_DIALECT, "title": "fcomp experiment config",
-                "description": "An fcomp experiment config (TOML), docs/configs.md"})
-    return top
+    return {"$schema": SCHEMA_DIALECT, "title": "fcomp experiment config",
+            "description": "An fcomp experiment config (TOML), docs/configs.md",
+            **{k: v for k, v in top.items() if k != "description"}}
 
 
 __all__ = ["ParameterInfo", "describe", "listing", "config_schema"]

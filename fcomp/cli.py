@@ -127,6 +127,10 @@ def sweep(
         "--set", metavar="KEY=VALUE",
         help="Replace a [base] value for the whole sweep (recorded in the results); "
              "repeatable.")] = [],
+    sweep_: Annotated[list[str], typer.Option(
+        "--sweep", metavar="KEY=V1,V2",
+        help="Set a sweep axis to these values, or add it (as Hydra's multirun); it has the "
+             "last word over [[override]] blocks; repeatable.")] = [],
     dry_run: Annotated[bool, typer.Option(
         "--dry-run", help="List the runs (labels, what varies, what is done) and exit.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress.")] = False,
@@ -144,27 +148,29 @@ def sweep(
 
     Progress, the summary and errors go to stderr.
 
-    Example: fcomp sweep table3 --out results --only case=pade1 --dry-run
+    Example: fcomp sweep table3 --out results --only case=pade1 --dry-run;
+    fcomp sweep table3 --out tmp --sweep observer.k=1,3,5
     """
     if quiet and verbose:
         _fail("--quiet and --verbose: choose one")
     with _interrupts("interrupted; finished runs are kept, rerun the same command to resume"):
         _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, only, set_,
-                       dry_run, quiet, verbose, responses, check_step)
+                       dry_run, quiet, verbose, responses, check_step, sweep_)
 
 
 def _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, only, set_,
-                   dry_run, quiet, verbose, responses, check_step) -> None:
+                   dry_run, quiet, verbose, responses, check_step, sweep_=()) -> None:
     """The work of ``fcomp sweep`` (its options as they came in)."""
     from fcomp import config as cfg
     from fcomp.console import SweepProgress, dry_run as listing
     from fcomp.errors import ParameterError
-    from fcomp.overrides import parse_only, parse_sets
+    from fcomp.overrides import parse_only, parse_sets, parse_sweeps
     from fcomp.runner import plan, step_checks, sweep as run_sweep
     from fcomp.selection import select
 
     try:
-        whole = cfg.load(config, base=parse_sets(set_) or None)
+        whole = cfg.load(config, base=parse_sets(set_) or None,
+                         sweep=parse_sweeps(list(sweep_)) or None)
         selection = parse_only(only)
         exp = select(whole, selection)
         checks = step_checks(exp.runs) if check_step else []
@@ -514,6 +520,41 @@ def clean_cmd(
         _fail(str(exc))
     what = "removed" if delete else "not referenced (--delete removes them)"
     typer.echo(f"{total_files} files, {total_bytes / 1e6:.1f} MB, {what}", err=True)
+
+
+@app.command("params")
+def params_cmd(
+    prefix: Annotated[Optional[str], typer.Argument(
+        metavar="[PREFIX]", help="A section (observer) or a dotted name (observer.k); "
+                                 "default: every parameter.", show_default=False)] = None,
+    json_schema: Annotated[bool, typer.Option(
+        "--json-schema", help="Print the JSON Schema of a config file instead (for TOML "
+                              "editors: taplo, Even Better TOML).")] = False,
+    width: Annotated[Optional[int], typer.Option(
+        help="The width to fit (default: the terminal's, $COLUMNS, else 100); 0 for no "
+             "limit.")] = None,
+) -> None:
+    """List the parameters: default, unit, allowed values and description, as configs,
+    --set and simulate() take them.
+
+    Example: fcomp params observer; fcomp params --json-schema > fcomp-config.schema.json
+    """
+    import shutil
+
+    from fcomp.catalog import config_schema, listing
+    from fcomp.errors import ParameterError
+
+    if json_schema:
+        if prefix:
+            _fail("--json-schema: describes a whole config file; give no PREFIX")
+        typer.echo(json.dumps(config_schema(), indent=2))
+        return
+    if width is None:
+        width = shutil.get_terminal_size((100, 24)).columns
+    try:
+        typer.echo(listing(prefix or "", width or None), nl=False)
+    except ParameterError as exc:
+        _fail(str(exc))
 
 
 @app.command("configs")

@@ -150,11 +150,14 @@ def resolve(config: str | Path) -> Path:
     )
 
 
-def load(path: str | Path, base: dict[str, Any] | None = None) -> Experiment:
+def load(path: str | Path, base: dict[str, Any] | None = None,
+         sweep: dict[str, list[Any]] | None = None) -> Experiment:
     """Read, validate and expand a TOML experiment config. ``base``: dotted parameter names
     whose values replace (or join) the config's [base], for a variant of the same
     experiment (another solver step, say); the stored config text says so in a comment.
-    ``path`` may name a shipped config (:func:`resolve`)."""
+    ``sweep``: dotted parameter names whose values replace a sweep axis or add one
+    (``fcomp sweep --sweep``, fcomp.multirun). ``path`` may name a shipped config
+    (:func:`resolve`)."""
     path = resolve(path)
     where = str(path)
     try:
@@ -182,11 +185,17 @@ def load(path: str | Path, base: dict[str, Any] | None = None) -> Experiment:
                 )
         raw["base"] = {**raw.get("base", {}), **base}
         text += f"\n# [base] replaced by config.load(base=...): {json.dumps(base)}\n"
-    return from_dict(raw, source=text, where=where)
+    if sweep:
+        from fcomp.multirun import resweep
+
+        raw, text = resweep(raw, text, sweep, where, base)
+    return from_dict(raw, source=text, where=where, unused_overrides=bool(sweep))
 
 
-def from_dict(raw: dict[str, Any], source: str = "", where: str = "<config>") -> Experiment:
-    """Validate a parsed config and expand it into runs."""
+def from_dict(raw: dict[str, Any], source: str = "", where: str = "<config>",
+              unused_overrides: bool = False) -> Experiment:
+    """Validate a parsed config and expand it into runs; an [[override]] that matches no
+    run is an error, unless ``unused_overrides`` (axes changed by --sweep)."""
     if isinstance(raw.get("sweep"), dict):
         raw = {**raw, "sweep": [raw["sweep"]]}
     try:
@@ -194,7 +203,7 @@ def from_dict(raw: dict[str, Any], source: str = "", where: str = "<config>") ->
     except ValidationError as exc:
         raise ParameterError(_top_level_message(exc, where)) from None
     _check_layout(spec, where)
-    runs = tuple(_expand(spec, where))
+    runs = tuple(_expand(spec, where, unused_overrides))
     return Experiment(spec.name, source, where, spec, runs)
 
 
@@ -267,7 +276,7 @@ def _compose(base: dict[str, Any], cases: dict[str, dict[str, Any]],
     return flat, matched
 
 
-def _expand(spec: ConfigFile, where: str) -> list[Run]:
+def _expand(spec: ConfigFile, where: str, unused_overrides: bool = False) -> list[Run]:
     base = _flat_keys(spec.base)
     _check_names(list(base), where, "base")
     cases = {name: _flat_keys(c) for name, c in spec.cases.items()}
@@ -337,7 +346,7 @@ def _expand(spec: ConfigFile, where: str) -> list[Run]:
             seen[h] = labels
             runs.append(Run(labels, params, h, make_metrics(met, source=source)))
     for i, n in enumerate(used):
-        if n == 0:
+        if n == 0 and not unused_overrides:
             raise ParameterError(f"{where}: override[{i}].where: matches no run of the sweep")
     check_cells(((r.labels, acting(r.params)) for r in runs), spec.table, where)
     return runs

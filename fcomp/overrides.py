@@ -46,3 +46,25 @@ def parse_only(items: list[str], option: str = "--only") -> dict[str, list[Any]]
         key, value = item.split("=", 1)
         out.setdefault(key.strip(), []).append(parse_value(value.strip()))
     return out
+
+
+def parse_sweeps(items: list[str], option: str = "--sweep") -> dict[str, list[Any]]:
+    """Sweep axes from ``key=v1,v2,...`` items (or ``key=[v1, v2]``): key -> its values."""
+    out: dict[str, list[Any]] = {}
+    valid = field_names()
+    for item in items:
+        if "=" not in item:
+            raise ParameterError(f"{option} {item!r}: expected key=v1,v2,... (observer.k=1,3,5)")
+        key, text = (part.strip() for part in item.split("=", 1))
+        if key not in valid and key != "case":
+            raise ParameterError(f"{option} {key}: unknown key '{key}'{nearest(key, valid)}")
+        parsed = parse_value(text) if text.startswith("[") else \
+            [parse_value(v.strip()) for v in text.split(",")]
+        values = parsed if isinstance(parsed, list) else [parsed]
+        if not values or any(v == "" for v in values):
+            raise ParameterError(f"{option} {key}: expected one value or more, comma-separated "
+                                 f"(got {text!r})")
+        if key in out:
+            raise ParameterError(f"{option} {key}: given twice; list all its values once")
+        out[key] = values
+    return out

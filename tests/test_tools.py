@@ -1,0 +1,144 @@
+"""The tools a researcher reaches for next to the tables: fcomp params (and its JSON Schema),
+fcomp sweep --sweep, fcomp run --timeseries FILE.mat, CITATION.cff; each through the command
+line (typer's CliRunner) and checked against values known apart from the code (Table 1,
+the shipped configs' text, a file's content)."""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from fcomp.cli import app
+from fcomp.params import field_names
+
+ROOT = Path(__file__).resolve().parents[1]
+runner = CliRunner()
+
+
+# --- fcomp params ------------------------------------------------------------------------
+
+def test_params_lists_table_1_defaults_with_units():
+    res = runner.invoke(app, ["params", "--width", "0"])  # no limit: a line each
+    assert res.exit_code == 0, res.output
+    rows = {line.split()[0]: line.split() for line in res.output.splitlines()[1:]}
+    assert rows["plant.M"][1:4] == ["5", "kg", "number"]  # Table 1: M = 5 kg
+    assert rows["measurement.delay"][1:3] == ["0.1", "s"]  # Table 1: T_d = 0.1 s
+    assert rows["reference.w_pc"][1:3] == ["3", "rad/s"]  # Table 1: w_pc = 3 rad/s
+    assert "lugre," in rows["friction.model"]
+    assert list(rows) == field_names()  # every parameter, metric conventions included
+
+
+def test_params_prefix_and_a_misspelled_one():
+    res = runner.invoke(app, ["params", "observer.k", "--width", "120"])
+    assert res.exit_code == 0
+    assert [line.split()[0] for line in res.output.splitlines()] == ["name", "observer.k"]
+    res = runner.invoke(app, ["params", "obsrver"])
+    assert res.exit_code == 2
+    assert res.output.count("\n") == 1 and "did you mean: observer" in res.output
+    assert "Traceback" not in res.output
+
+
+def test_params_fits_the_width():
+    res = runner.invoke(app, ["params", "--width", "80"])
+    assert res.exit_code == 0
+    assert max(map(len, res.output.splitlines())) <= 80
+
+
+def _config_keys(path: Path) -> tuple[set[str], set[str]]:
+    """The parameter keys of a config's [base] and [cases] (dotted, as written), and its
+    sweep axes."""
+    raw = tomllib.loads(path.read_text())
+
+    def flat(d, prefix=""):
+        for k, v in d.items():
+            if isinstance(v, dict):
+                yield from flat(v, f"{prefix}{k}.")
+            else:
+                yield prefix + k
+    keys = set(flat(raw.get("base", {})))
+    for case in raw.get("cases", {}).values():
+        keys |= set(flat(case))
+    blocks = raw.get("sweep", [])
+    axes = {a for b in ([blocks] if isinstance(blocks, dict) else blocks) for a in b}
+    return keys, axes
+
+
+def test_json_schema_describes_every_shipped_config():
+    res = runner.invoke(app, ["params", "--json-schema"])
+    assert res.exit_code == 0
+    schema = json.loads(res.output)
+    assert schema["$schema"] == "https://json-schema.org/draft/2020-12/schema"
+    props = schema["properties"]
+    base = props["base"]["properties"]
+    assert base["plant.M"]["default"] == 5.0 and base["plant.M"]["exclusiveMinimum"] == 0
+    assert "lugre" in base["friction.model"]["enum"]
+    assert base["friction"]["properties"]["model"] == base["friction.model"]  # [base.friction]
+    block = props["sweep"]["anyOf"][0]["items"]["properties"]
+    configs = sorted((ROOT / "configs").rglob("*.toml"))
+    assert len(configs) >= 9
+    for path in configs:
+        keys, axes = _config_keys(path)
+        assert keys <= set(base), (path.name, keys - set(base))
+        assert axes <= set(block), (path.name, axes - set(block))
+        assert set(tomllib.loads(path.read_text())) <= set(props), path.name
+    assert props["base"]["additionalProperties"] is False  # a misspelled key is flagged
+
+
+def test_json_schema_takes_no_prefix():
+    res = runner.invoke(app, ["params", "observer", "--json-schema"])
+    assert res.exit_code == 2 and "--json-schema" in res.output
+
+
+# --- fcomp sweep --sweep -----------------------------------------------------------------
+
+def test_sweep_replaces_an_axis_where_it_is(tmp_path):
+    """Table 3 with k = 1, 3, 5: its 2 rows without an observer x 3 delays, and 3 gains x 6
+    predictors x 3 delays (configs/table3.toml)."""
+    res = runner.invoke(app, ["sweep", "table3", "--sweep", "observer.k=1,3,5", "--dry-run",
+                              "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert res.output.startswith(f"table3: {2 * 3 + 3 * 6 * 3} runs;")
+
+
+def test_sweep_adds_an_axis_and_runs_it(small_config, tmp_path):
+    """A new axis multiplies only the runs it acts in (N: not the exact predictor's, nor the
+    row without an observer), joins the table's rows, and the stored config says so."""
+    import pandas as pd
+    import pyarrow.parquet as pq
+
+    from fcomp.sweep_plot import sweep_axes
+
+    out = tmp_path / "res"
+    res = runner.invoke(app, ["sweep", str(small_config), "--out", str(out), "-q",
+                              "--sweep", "predictor.N=3,30", "--sweep", "measurement.delay=0.1"])
+    assert res.exit_code == 0, res.output
+    # no_friction: 1 delay; exact: 2 k x 1 delay; pade1: 2 k x 1 delay x 2 N
+    assert "7 runs: 7 ran" in res.output
+    df = pd.read_parquet(out / "small" / "metrics.parquet")
+    assert set(df["measurement.delay"]) == {0.1}
+    pade1 = df[df["case"] == "pade1"]
+    assert sorted(pade1["predictor.N"]) == [3.0, 3.0, 30.0, 30.0]
+    assert df[df["case"] == "exact"]["predictor.N"].isna().all()  # does not act there
+    meta = json.loads(pq.read_schema(out / "small" / "metrics.parquet").metadata[b"fcomp"])
+    raw = tomllib.loads(meta["config"])
+    assert "predictor.N" in sweep_axes(meta)
+    assert raw["table"]["rows"] == ["case", "observer.k", "predictor.N"]
+    assert "override" not in raw  # its only block set predictor.N: --sweep has the last word
+
+
+@pytest.mark.parametrize("item, needle", [
+    ("observr.k=1", "did you mean: observer.k"),
+    ("case=pade1", "--only case=NAME"),
+    ("observer.k=", "comma-separated"),
+    ("plant.x0", "expected key=v1,v2"),
+    ("observer.k=-1,2", "observer.k: input should be greater than or equal to 0"),
+])
+def test_sweep_errors_are_one_line(small_config, tmp_path, item, needle):
+    res = runner.invoke(app, ["sweep", str(small_config), "--dry-run", "--out", str(tmp_path),
+                              "--sweep", item])
+    assert res.exit_code == 2, res.output
+    assert needle in res.output and res.output.count("\n") == 1 and "Traceback" not in res.output
