@@ -350,7 +350,7 @@ def run(
     plot: Annotated[Optional[Path], typer.Option(
         help="Save a figure of x, u, e, e_v (.png, .pdf or .svg).")] = None,
     timeseries: Annotated[Optional[Path], typer.Option(
-        help="Save the time series (.parquet or .csv).")] = None,
+        help="Save the time series (.parquet, .csv, or .mat for MATLAB).")] = None,
 ) -> None:
     """One simulation with overrides; prints its metrics.
 
@@ -384,8 +384,12 @@ def run(
         result = simulate(params)
         try:  # each file whole or not at all (fcomp.store.atomic_file)
             if timeseries is not None:
-                write_series(timeseries, result.data, {"run": title, "provenance": provenance(),
-                                                       "params": params.model_dump(mode="json")})
+                from fcomp.packing import LOG_MEANING
+
+                write_series(timeseries, result.data,
+                             {"run": title, "provenance": provenance(),
+                              "params": params.model_dump(mode="json")},
+                             units={name: unit for name, (_, unit) in LOG_MEANING.items()})
             if plot is not None:
                 run_figure(result, plot, title)
         except ParameterError as exc:  # OutputError: the file and the OS's reason

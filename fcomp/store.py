@@ -400,7 +400,7 @@ def write_timeseries(out: Path, run_hash: str, data: dict[str, Any],
 
 
 #: The formats of a single time series (``fcomp run --timeseries``), by file suffix.
-SERIES_SUFFIXES = (".parquet", ".csv")
+SERIES_SUFFIXES = (".parquet", ".csv", ".mat")
 
 
 def check_series_path(path: Path) -> None:
@@ -412,16 +412,33 @@ def check_series_path(path: Path) -> None:
         )
 
 
-def write_series(path: Path, data: dict[str, Any], meta: dict[str, Any]) -> None:
+def write_series(path: Path, data: dict[str, Any], meta: dict[str, Any],
+                 units: Mapping[str, str] | None = None) -> None:
     """One time series as the suffix of ``path`` says: Parquet (``meta`` in its schema
-    metadata) or CSV (a header row, then one row per logged sample)."""
+    metadata, each column's unit in its field metadata, key ``unit``), CSV (a header row,
+    then one row per logged sample) or MATLAB (scipy.io.savemat, level 5: each column a
+    column vector named as the column, and a struct ``fcomp`` with ``units`` (a struct of
+    the columns' units) and ``meta`` (``meta`` as JSON text))."""
     check_series_path(path)
+    units = dict(units or {})
+    suffix = path.suffix.lower()
+    if suffix == ".mat":
+        from scipy.io import savemat
+
+        arrays = {name: np.ascontiguousarray(values, dtype=float) for name, values in data.items()}
+        info = {"units": {n: units.get(n, "") for n in arrays}, "meta": json.dumps(meta)}
+        with atomic_file(path) as fh:
+            savemat(fh, {**arrays, "fcomp": info}, oned_as="column", do_compression=True)
+        return
     df = pd.DataFrame(data)
-    if path.suffix.lower() == ".csv":
+    if suffix == ".csv":
         with atomic_file(path) as fh:
             df.to_csv(fh, index=False)
     else:
-        _atomic_write(_to_table(df, meta), path)
+        table = _to_table(df, meta)
+        fields = [f.with_metadata({b"unit": units[f.name].encode()}) if f.name in units else f
+                  for f in table.schema]
+        _atomic_write(table.cast(pa.schema(fields, metadata=table.schema.metadata)), path)
 
 
 def write_parquet(path: Path, data: dict[str, Any]) -> None:

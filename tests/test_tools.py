@@ -142,3 +142,53 @@ def test_sweep_errors_are_one_line(small_config, tmp_path, item, needle):
                               "--sweep", item])
     assert res.exit_code == 2, res.output
     assert needle in res.output and res.output.count("\n") == 1 and "Traceback" not in res.output
+
+
+# --- fcomp run --timeseries FILE.mat -------------------------------------------------------
+
+def test_run_timeseries_mat_for_matlab(tmp_path):
+    from scipy.io import loadmat
+
+    path = tmp_path / "run.mat"
+    res = runner.invoke(app, ["run", "--set", "solver.horizon=2", "--set", "solver.step=1e-3",
+                              "--timeseries", str(path)])
+    assert res.exit_code == 0, res.output
+    mat = loadmat(path, simplify_cells=True)
+    t = mat["t"]
+    assert t.shape == (2001,) and t[0] == 0.0 and abs(t[-1] - 2.0) < 1e-12  # 1 ms log
+    assert set(mat["r"]) == {1.0}  # the unit step from t = 0 (Table 1's reference)
+    assert mat["x"][0] == 0.0  # plant.x0
+    assert mat["fcomp"]["units"]["x"] == "m" and mat["fcomp"]["units"]["u"] == "N"
+    meta = json.loads(mat["fcomp"]["meta"])
+    assert meta["params"]["solver"]["horizon"] == 2.0
+    assert meta["provenance"]["fcomp"]
+
+
+def test_run_timeseries_parquet_has_units_and_an_unknown_suffix_is_refused(tmp_path):
+    import pyarrow.parquet as pq
+
+    path = tmp_path / "run.parquet"
+    res = runner.invoke(app, ["run", "--set", "solver.horizon=1", "--set", "solver.step=1e-3",
+                              "--timeseries", str(path)])
+    assert res.exit_code == 0, res.output
+    schema = pq.read_schema(path)
+    assert schema.field("v").metadata[b"unit"] == b"m/s"
+    assert schema.field("t").metadata[b"unit"] == b"s"
+    res = runner.invoke(app, ["run", "--timeseries", str(tmp_path / "run.xlsx")])
+    assert res.exit_code == 2 and ".parquet, .csv, .mat" in res.output
+
+
+# --- CITATION.cff --------------------------------------------------------------------------
+
+PAPER_TITLE = "Adaptive friction compensations for mechanical systems with measurement delay"
+
+
+def test_citation_cites_fcomp_and_the_paper_by_its_title():
+    import re
+
+    text = (ROOT / "CITATION.cff").read_text()
+    assert text.startswith("cff-version: 1.2.0\n")
+    version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    assert re.findall(r"^\s*version: (\S+)$", text, re.M) == [version, version]
+    assert f'title: "{PAPER_TITLE}"' in text and "type: article" in text
+    assert f'"{PAPER_TITLE}"' in " ".join((ROOT / "README.md").read_text().split())
