@@ -3,12 +3,17 @@
 
 Progress is a rich bar when stderr is a terminal, and otherwise (a log file, CI, a pipe) a
 plain line every few seconds: runs done of the total, failed, elapsed, estimated time left.
+The plain line keeps coming while nothing finishes (a kernel compiling, a long run), and
+the estimate leaves out the time spent compiling (fcomp.simulate.compile_notice, which the
+progress takes over while it is shown: its compile line is printed as the progress's).
 """
 
 from __future__ import annotations
 
+import importlib
 import math
 import sys
+import threading
 import time
 from typing import Any, Iterable, TextIO
 
@@ -79,8 +84,23 @@ class SweepProgress:
         self.start = time.monotonic()
         self.last = -math.inf
         self._bar = self._task = None
+        self.compile_s = 0.0  # seconds spent compiling, left out of the estimate
+        self.compiling_since: float | None = None
+        self.announced = False  # a compile was said (the runner's own notice is then not)
+        self.shown: tuple[int, int] | None = None  # (done, total) of the last update
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._ticker: threading.Thread | None = None
+        self._previous_notice: Any = None
 
     def __enter__(self) -> "SweepProgress":
+        if self.mode != "off":
+            sim = importlib.import_module("fcomp.simulate")
+            self._previous_notice, sim.compile_notice = sim.compile_notice, self.compiled
+        if self.mode == "plain":
+            self._ticker = threading.Thread(target=self._tick, name="fcomp-progress",
+                                            daemon=True)
+            self._ticker.start()
         if self.mode == "bar":
             from rich.console import Console
             from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
@@ -95,18 +115,48 @@ class SweepProgress:
         return self
 
     def __exit__(self, *exc) -> None:
+        self._stop.set()
+        if self._ticker is not None:
+            self._ticker.join(1.0)
+        if self.mode != "off":
+            importlib.import_module("fcomp.simulate").compile_notice = self._previous_notice
         if self._bar is not None:
             self._bar.__exit__(*exc)
 
     def _print(self, line: str) -> None:
-        if self._bar is not None:
-            self._bar.console.print(line, markup=False, highlight=False, soft_wrap=True)
-        else:
-            print(line, file=self.stream, flush=True)
+        with self._lock:
+            if self._bar is not None:
+                self._bar.console.print(line, markup=False, highlight=False, soft_wrap=True)
+            else:
+                print(line, file=self.stream, flush=True)
 
     def notify(self, message: str) -> None:
-        if self.mode != "off":
+        from fcomp.runner import COMPILING
+
+        if self.mode != "off" and not (message == COMPILING and self.announced):
             self._print(message)
+
+    def compiled(self, event: str, method: str, seconds: float) -> None:
+        """fcomp.simulate.compile_notice while the progress is shown: the compile line,
+        and the time it took, kept out of the estimate."""
+        from fcomp.simulate import compile_message
+
+        now = time.monotonic()
+        if event == "start":
+            self.announced = True
+            self.compiling_since = now
+            self._print(compile_message(method))
+        elif self.compiling_since is not None:
+            self.compile_s += now - self.compiling_since
+            self.compiling_since = None
+
+    def _tick(self) -> None:
+        """Plain mode: a line every ``every`` seconds in which no other was printed."""
+        while not self._stop.wait(self.every / 4):
+            now = time.monotonic()
+            if self.shown is not None and now - self.last >= self.every:
+                self.last = now
+                self._print(self.plain_line(*self.shown, now - self.start))
 
     def update(self, done: int, total: int, row: dict[str, Any] | None) -> None:
         if row is not None and row.get("status") != "ok":
@@ -118,15 +168,22 @@ class SweepProgress:
             self._bar.update(self._task, completed=done, total=total, failed=failed)
         elif self.mode == "plain":
             now = time.monotonic()
+            self.shown = (done, total)
             if done == 0 or now - self.last >= self.every:
                 self.last = now
                 self._print(self.plain_line(done, total, now - self.start))
 
     def plain_line(self, done: int, total: int, elapsed: float) -> str:
-        """'sweep: 12/42 runs done, 1 failed, 8s elapsed, about 20s left'."""
-        left = elapsed / done * (total - done) if done else math.inf
+        """'sweep: 12/42 runs done, 1 failed, 8s elapsed, about 20s left', the estimate
+        from the time not spent compiling; 'compiling' while a kernel compiles."""
+        compiling = (time.monotonic() - self.compiling_since
+                     if self.compiling_since is not None else 0.0)
+        working = max(elapsed - self.compile_s - compiling, 0.0)
+        left = working / done * (total - done) if done else math.inf
+        tail = "compiling the kernel" if self.compiling_since is not None else \
+            f"about {_duration(left)} left"
         return (f"sweep: {done}/{total} runs done, {self.failed} failed, "
-                f"{_duration(elapsed)} elapsed, about {_duration(left)} left")
+                f"{_duration(elapsed)} elapsed, {tail}")
 
 
 def dry_run(exp: Experiment, states: dict[str, str], where: str, selected_from: int) -> str:

@@ -13,6 +13,7 @@ import contextlib
 import os
 import signal
 import socket
+import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -145,6 +146,47 @@ def kernel_entry(p: SimParams):
     return kernel.simulate_kernel
 
 
+#: Seconds a kernel takes to compile, as make's install step measured them on the 2-core
+#: machine of docs/performance.md (python -m fcomp.warm: "rk4_events 65 s, rk4 40 s"; the
+#: methods rk4 and rk4_lugre_exp share one kernel).
+COMPILE_ESTIMATE_S = {"rk4": 40.0, "rk4_lugre_exp": 40.0, "rk4_events": 65.0}
+
+
+def compile_message(method: str) -> str:
+    """What is said, once, before numba compiles ``method``'s kernel."""
+    return (f"fcomp: compiling the {method} kernel for this machine, about "
+            f"{COMPILE_ESTIMATE_S.get(method, 60.0):.0f} s (once: later runs load it from "
+            "numba's cache)")
+
+
+def _print_notice(event: str, method: str, seconds: float) -> None:
+    if event == "start":
+        print(compile_message(method), file=sys.stderr, flush=True)
+
+
+#: Told ``("start", method, estimate_s)`` before a kernel compiles and ``("end", method,
+#: seconds)`` after; by default the start is one line on stderr. fcomp.console.SweepProgress
+#: takes it over while it shows a sweep's progress; None says nothing.
+compile_notice: Any = _print_notice
+_checked: set[Any] = set()  # kernel entry points whose cache was looked at in this process
+
+
+def _will_compile(p: SimParams) -> bool:
+    """Whether this call compiles ``p``'s kernel: the first call in the process of a kernel
+    that numba's cache does not hold (fcomp.warm.cached), with the JIT on."""
+    run = kernel_entry(p)
+    if run in _checked:
+        return False
+    _checked.add(run)
+    import numba
+
+    if numba.config.DISABLE_JIT:
+        return False
+    from fcomp.warm import cached
+
+    return not cached(p.solver.method)
+
+
 def new_log(rows: int) -> np.ndarray:
     """An empty log of ``rows`` rows for a kernel to fill, column-major (Fortran order): each
     column of LOG_COLUMNS is one contiguous block, which a result takes as it is, without a
@@ -172,7 +214,8 @@ def simulate(params: SimParams | dict[str, Any] | None = None) -> SimResult:
     metric conventions) comes from fcomp.config.single.
 
     The first call in a process loads the kernel from numba's cache, or compiles it (a
-    minute or so after an install that did not warm it).
+    minute or so after an install that did not warm it), which it says once on stderr
+    (:data:`compile_notice`).
 
     Returns a :class:`SimResult`:
 
@@ -204,11 +247,17 @@ def simulate(params: SimParams | dict[str, Any] | None = None) -> SimResult:
 {keys}
     """
     p = params if isinstance(params, SimParams) else make_params(params)
+    notice = compile_notice if _will_compile(p) else None
+    method = p.solver.method
+    if notice is not None:
+        notice("start", method, COMPILE_ESTIMATE_S.get(method, 60.0))
     run, args = kernel_call(p)
     kp, _, log = args
     start = time.perf_counter()
     out = _run_kernel(run, args, kp.n_steps)
     wall = time.perf_counter() - start
+    if notice is not None:
+        notice("end", method, wall)
     rows, status, t_fail = out[:3]
     n_events = int(out[3]) if len(out) > 3 else None
     data = {name: log[:rows, j] for j, name in enumerate(LOG_COLUMNS)}  # contiguous views

@@ -52,8 +52,13 @@ def cached(method: str) -> bool:
 
 
 def _warm(method: str) -> float:
+    import importlib
+
     from fcomp.runner import warm_up
 
+    # main() says what compiles and how long it took (the module, not the function that
+    # ``from fcomp import simulate`` gives)
+    importlib.import_module("fcomp.simulate").compile_notice = None
     start = time.perf_counter()
     warm_up(None, {method})
     return time.perf_counter() - start

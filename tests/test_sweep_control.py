@@ -156,13 +156,19 @@ def test_plain_progress_line_estimates_the_time_left(small_config):
 
 @pytest.mark.slow
 def test_a_first_compile_is_announced(small_config, tmp_path):
-    """With an empty numba cache the sweep says that it compiles (numba's compile event)."""
+    """With an empty numba cache the sweep says once that it compiles (fcomp.warm.cached
+    says the cache lacks the kernel), and its plain progress goes on meanwhile."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
     res = subprocess.run([sys.executable, "-m", "fcomp", "sweep", str(small_config), "--out",
                           str(tmp_path / "res"), "--only", "case=no_friction"],
                          capture_output=True, text=True, env=env, timeout=600)
     assert res.returncode == 0, res.stderr
-    assert res.stderr.splitlines()[1].startswith("compiling the kernel (first run only")
+    lines = res.stderr.splitlines()
+    assert lines[1].startswith("fcomp: compiling the rk4 kernel for this machine, about ")
+    assert sum("compiling" in line for line in lines) >= 2  # ticks while compiling (> 5 s)
+    assert all(line.endswith("elapsed, compiling the kernel")
+               for line in lines[2:] if "compiling" in line)
+    assert "first run only" not in res.stderr  # the runner's own notice: said already
     again = subprocess.run([sys.executable, "-m", "fcomp", "sweep", str(small_config),
                             "--out", str(tmp_path / "res2"), "--only", "case=no_friction"],
                            capture_output=True, text=True, env=env, timeout=600)

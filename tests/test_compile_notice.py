@@ -1,0 +1,89 @@
+"""Every compile is announced: once per kernel and process, on stderr, with an estimate;
+the plain progress keeps printing while a kernel compiles, and its estimate of the time
+left leaves the compile out."""
+
+from __future__ import annotations
+
+import importlib
+import io
+import time
+
+import pytest
+from typer.testing import CliRunner
+
+from fcomp import config
+from fcomp.cli import app
+from fcomp.console import SweepProgress
+
+sim = importlib.import_module("fcomp.simulate")
+QUICK = {"solver.horizon": 0.05, "solver.step": 1e-3, "measurement.delay": 0.0}
+
+
+@pytest.fixture
+def uncached(monkeypatch):
+    """As if numba's cache held no kernel and none had been looked at in this process (the
+    kernels are in fact loaded: nothing compiles, only the notice is tested)."""
+    import fcomp.warm
+
+    monkeypatch.setattr(sim, "_checked", set())
+    monkeypatch.setattr(fcomp.warm, "cached", lambda method: False)
+    monkeypatch.setattr(sim, "compile_notice", sim._print_notice)
+
+
+def test_a_library_call_that_compiles_says_so_once(uncached, capsys):
+    sim.simulate(QUICK)
+    sim.simulate(QUICK)
+    sim.simulate({**QUICK, "solver.method": "rk4_lugre_exp"})  # the same kernel as rk4
+    lines = capsys.readouterr().err.splitlines()
+    assert lines == ["fcomp: compiling the rk4 kernel for this machine, about 40 s (once: "
+                     "later runs load it from numba's cache)"]
+
+
+def test_a_kernel_in_the_cache_is_not_announced(monkeypatch, capsys):
+    import fcomp.warm
+
+    monkeypatch.setattr(sim, "_checked", set())
+    monkeypatch.setattr(fcomp.warm, "cached", lambda method: True)
+    sim.simulate(QUICK)
+    assert capsys.readouterr().err == ""
+
+
+def test_fcomp_run_announces_the_compile(uncached):
+    res = CliRunner().invoke(app, ["run", "--set", "solver.horizon=0.05",
+                                   "--set", "solver.step=1e-3"])
+    assert res.exit_code == 0, res.output
+    assert res.output.count("fcomp: compiling the rk4 kernel") == 1
+
+
+def test_plain_progress_keeps_printing_while_compiling(small_config):
+    from fcomp.runner import COMPILING
+
+    stream = io.StringIO()
+    with SweepProgress(config.load(small_config), "plain", stream=stream, every=0.05) as shown:
+        assert sim.compile_notice == shown.compiled  # taken over while shown
+        shown.update(0, 10, None)
+        sim.compile_notice("start", "rk4_events", 65.0)
+        shown.notify(COMPILING)  # the runner's own notice: said already
+        time.sleep(0.4)
+        sim.compile_notice("end", "rk4_events", 0.4)
+    assert sim.compile_notice is not shown.compiled  # given back
+    lines = stream.getvalue().splitlines()
+    assert lines[0] == "sweep: 0/10 runs done, 0 failed, 0s elapsed, about ? left"
+    assert lines[1].startswith("fcomp: compiling the rk4_events kernel for this machine, "
+                               "about 65 s")
+    ticks = [line for line in lines[2:] if line.endswith("elapsed, compiling the kernel")]
+    assert len(ticks) >= 3 and COMPILING not in lines
+
+
+def test_the_estimate_leaves_the_compile_out(small_config):
+    shown = SweepProgress(config.load(small_config), "plain")
+    shown.compile_s = 90.0
+    # 100 s elapsed, 90 of them compiling: 5 runs in 10 s, 5 more take 10 s
+    assert shown.plain_line(5, 10, 100.0) == ("sweep: 5/10 runs done, 0 failed, 1m40s "
+                                              "elapsed, about 10s left")
+
+
+def test_quiet_progress_says_nothing_of_compiling(small_config):
+    before = sim.compile_notice
+    with SweepProgress(config.load(small_config), "off"):
+        assert sim.compile_notice is before
