@@ -146,9 +146,10 @@ def sweep(
     check_conditioning: Annotated[bool, typer.Option(
         "--check-conditioning",
         help="Also run every run under perturbations no sensor resolves (half step, "
-             "1e-12 to 1e-6 m/s of noise on v_o, the stiction reading toggled): "
+             "1e-12 to 1e-6 m/s of noise and +-1e-9 m/s of offset on v_o, the stiction reading "
+             "toggled): "
              "metrics.parquet gets each metric's spread, the report prints the range of "
-             "the cells that have no single value. 8 more runs per run.")] = False,
+             "the cells that have no single value. 9 or 10 more runs per run.")] = False,
 ) -> None:
     """Run every simulation of CONFIG and write OUT/<name>/metrics.parquet and table.parquet.
 

@@ -10,7 +10,8 @@ its own (its own hash and file in runs/: resumed, parallel and reused like any r
 
 - the half step (the run of ``--check-step``);
 - white noise on the measured velocity v_o of 1e-12, 1e-9 and 1e-6 m/s (standard
-  deviation, one draw per grid step, seeds 1 and 2), and an offset of v_o of +-1e-9 m/s:
+  deviation, one draw per grid step, seeds 1 and 2; not on a run with measurement noise of
+  its own, whose noise another seed would redraw), and an offset of v_o of +-1e-9 m/s:
   far below any velocity sensor's resolution (an encoder of 1e-6 m read at 1 kHz resolves
   1e-3 m/s). The offset decides sgn(v_o) where v_o would be exactly 0, the noise makes it
   flip at random there;
@@ -21,7 +22,8 @@ metrics.parquet then holds, per metric, ``{metric}_low`` and ``{metric}_high`` (
 and largest value over the run and its perturbed runs) and ``{metric}_spread`` (high - low:
 NaN where the metric is missing in all, +inf where it is missing or the run fails in some
 only), ``conditioned`` (every perturbed run ends ok and every metric of :data:`TOLERANCE`
-spreads by at most its tolerance; null where the run is not checked), ``conditioning_cause`` (the perturbations
+spreads by at most its tolerance; null where the run is not checked or does not end ok
+itself), ``conditioning_cause`` (the perturbations
 that move a metric by more than its tolerance) and ``conditioning_hashes`` (the perturbed
 runs, so that ``fcomp clean`` keeps their files).
 """
@@ -76,11 +78,14 @@ def _half_step(p: SimParams) -> dict[str, Any]:
     return {"solver.step": p.solver.step / 2}
 
 
-def _velocity_noise(level: float, seed: int) -> Callable[[SimParams], dict[str, Any]]:
-    def change(p: SimParams) -> dict[str, Any]:
-        # on top of a run's own noise: independent, so the deviations add in quadrature
-        return {"measurement.noise_v": math.hypot(p.measurement.noise_v, level),
-                "measurement.seed": p.measurement.seed + seed}
+def _velocity_noise(level: float, seed: int) -> Callable[[SimParams], dict[str, Any] | None]:
+    def change(p: SimParams) -> dict[str, Any] | None:
+        # a run with noise of its own is left out: x_o's and v_o's noise come from one seeded
+        # stream, so another seed would draw a new realisation of the run's own noise, a
+        # perturbation as large as that noise and not one of `level`
+        if p.measurement.noise_x > 0 or p.measurement.noise_v > 0:
+            return None
+        return {"measurement.noise_v": level, "measurement.seed": p.measurement.seed + seed}
     return change
 
 
@@ -106,14 +111,14 @@ PERTURBATIONS: tuple[Perturbation, ...] = (
 )
 
 
-def perturbed(run: "Run") -> list["Run"]:
-    """The perturbed runs of ``run`` that act on it, each labelled with its perturbation
-    (:data:`CHECK_LABEL`); a ParameterError naming the run where one is refused (a half
-    step of too many steps)."""
+def perturbed(run: "Run", which: Sequence[Perturbation] = PERTURBATIONS) -> list["Run"]:
+    """The perturbed runs of ``run`` under ``which`` (default: all) that act on it, each
+    labelled with its perturbation (:data:`CHECK_LABEL`); a ParameterError naming the run
+    where one is refused (a half step of too many steps)."""
     flat = flatten(run.params)
     labels = ", ".join(f"{k}={v}" for k, v in run.labels.items())
     out = []
-    for pert in PERTURBATIONS:
+    for pert in which:
         change = pert.change(run.params)
         if change is None:
             continue
@@ -167,6 +172,7 @@ def with_spreads(df: "pd.DataFrame",
             if failed or any(moves(m, spread([float(row[m]), float(other[m])])[2])
                              for m in TOLERANCE):
                 causes.append(f"{pert} ({other['status']})" if failed else pert)
+        ends: list[str] = []  # the perturbations at the ends of a spread that moves
         for name in METRIC_NAMES:
             values = [float(row[name])] + [math.nan if r["status"] != "ok" else float(r[name])
                                            for _, r in others]
@@ -174,7 +180,13 @@ def with_spreads(df: "pd.DataFrame",
             cols[name + LOW].append(low)
             cols[name + HIGH].append(high)
             cols[name + SPREAD].append(width)
-            conditioned &= not (name in TOLERANCE and moves(name, width))
+            if name in TOLERANCE and moves(name, width):
+                conditioned = False
+                ends += [pert for (pert, _), v in zip(others, values[1:]) if v in (low, high)]
+        if not causes and ends:
+            # none moves the run by itself beyond the tolerance, two of them apart do
+            causes = [f"{pert} (with the others at the ends of the range)"
+                      for pert in dict.fromkeys(ends)]
         cols[CONDITIONED].append(conditioned)
         cols[CAUSE].append("; ".join(causes) or None)
     out = df.assign(**cols)

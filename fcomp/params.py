@@ -138,7 +138,7 @@ class Observer(BaseModel):
     sign: _names("observer.sign") = Field(
         "sgn",
         description="the sign of v_hat in the compensation and eq. (32): sgn (as printed), "
-                    "deadband (0 while |v_hat| < sign_eps) or tanh (tanh(v_hat/sign_eps))",
+                    "deadband (0 while |v_hat| <= sign_eps) or tanh (tanh(v_hat/sign_eps))",
     )
     sign_eps: float = Field(
         1e-4, gt=0, allow_inf_nan=False,

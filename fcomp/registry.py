@@ -32,7 +32,7 @@ G_FUNCTION = {
 #: sign no sensor resolves (docs/model.md, "The sign at 0").
 SIGN = {
     "sgn": 0,  # sgn(v_hat), sgn(0) = 0 (the paper's Simulink sign block)
-    "deadband": 1,  # 0 while |v_hat| < observer.sign_eps, else sgn(v_hat)
+    "deadband": 1,  # 0 while |v_hat| <= observer.sign_eps, else sgn(v_hat)
     "tanh": 2,  # tanh(v_hat / observer.sign_eps)
 }
 

@@ -58,6 +58,10 @@ RANGE_MARK = "§"
 #: tolerance of it).
 IN_RANGE = "∈"
 
+#: Appended to such a range where the metric is missing in some of those runs (a response
+#: that never stays in the settling band, say): '11.29-12.79/—'.
+NO_VALUE_IN_SOME = "/—"
+
 #: Narrowest a wrapped row-name column gets, in characters.
 MIN_ROW_WIDTH = 24
 
@@ -147,7 +151,8 @@ def _ill(rec: Any) -> bool:
 def _ours(rec: Any) -> str:
     """Our value, or our range 'low-high' for a cell with no single value."""
     if _ill(rec):
-        return range_text(rec["low"], rec["high"])
+        missing = NO_VALUE_IN_SOME if rec.get("missing_in_some") else ""
+        return range_text(rec["low"], rec["high"]) + missing
     return number(rec["ours"])
 
 
@@ -157,8 +162,8 @@ def range_text(low: float, high: float) -> str:
     for digits in (2, 3, 4):
         a, b = f"{low:.{digits}f}", f"{high:.{digits}f}"
         if a != b:
-            break
-    return f"{a}-{b}"
+            return f"{a}-{b}"
+    return number(low)  # one value present (the others missing), or equal to 4 decimals
 
 
 def _moves(rec: Any) -> bool:
@@ -179,10 +184,10 @@ def step_note(long: pd.DataFrame) -> str:
     checked = int(long["step_diff"].notna().sum())
     moved = sum(_moves(rec) for rec in long.to_dict("records"))
     if not moved:
-        return (f"step checked (--check-step): all {checked} checked cells move by at most "
+        return (f"step checked (--check-step, --check-conditioning): all {checked} checked cells move by at most "
                 f"{tolerance_text()} (rise, settling, steady state) at half the step")
     return (f"{STEP_MARK} moves by more than {tolerance_text()} (rise, settling, steady state) "
-            f"at half the step (--check-step): {moved} of {checked} checked cells are not "
+            f"at half the step (--check-step, --check-conditioning): {moved} of {checked} checked cells are not "
             "converged in the solver's step")
 
 
@@ -195,7 +200,8 @@ def conditioning_note(long: pd.DataFrame) -> str:
     ill = int((long["conditioned"] == False).sum())  # noqa: E712 (None is not False)
     what = (f"{RANGE_MARK} no single value: our range (least-largest) over the run and its "
             "perturbed runs of --check-conditioning (half step, 1e-12 to 1e-6 m/s of noise "
-            "on v_o, the stiction reading toggled), which move it by more than "
+            "and +-1e-9 m/s of offset on v_o, the stiction reading toggled where it acts), "
+            "which move it by more than "
             f"{tolerance_text(CONDITION_TOLERANCE)}")
     if not ill:
         return (f"conditioning checked (--check-conditioning): all {checked} checked cells "
@@ -204,7 +210,11 @@ def conditioning_note(long: pd.DataFrame) -> str:
     if long["paper"].notna().any():
         inside = int(long["in_range"].sum())
         paper = f"; {IN_RANGE} the paper's value in our range ({inside} of {ill})"
-    return f"{what}: {ill} of {checked} checked cells{paper}"
+    partly = ""
+    if "missing_in_some" in long and long["missing_in_some"].any():
+        partly = (f"; {NO_VALUE_IN_SOME} no value in some of those runs (the range is that "
+                  "of the others)")
+    return f"{what}: {ill} of {checked} checked cells{paper}{partly}"
 
 
 def cell_parts(rec: Any, has_paper: bool, marks: dict[float, str]) -> tuple[str, ...]:

@@ -61,10 +61,17 @@ def check(root: Path, baseline: Path | None = None,
         key = ["row", "column", "metric"]
         if name in base:
             merged = c.merge(base[name][key + ["within"]], on=key, suffixes=("", "_base"))
-            lost = merged[merged["within_base"] & ~merged["within"]]
+            gone = merged["within_base"] & ~merged["within"]
+            # a cell that has no single value now is not a worse number: it has none
+            ranged = gone & (merged["conditioned"] == False)  # noqa: E712
+            lost = merged[gone & ~ranged]
             for rec in lost.itertuples():
                 lines.append(f"  REGRESSION {rec.row} {rec.axis}={rec.column:g} {rec.metric}: "
                              f"ours {rec.ours:.3f}, paper {rec.paper:.2f}")
+            for rec in merged[ranged].itertuples():
+                lines.append(f"  no longer a single value {rec.row} {rec.axis}={rec.column:g} "
+                             f"{rec.metric}: within tolerance in the baseline, ours now "
+                             f"{rec.low:.3f}-{rec.high:.3f}, paper {rec.paper:.2f}")
             regressions += len(lost)
         single = c[c["conditioned"] != False]  # noqa: E712
         for rec in (single if every else single[~single["within"]]).itertuples():

@@ -31,7 +31,7 @@ import pandas as pd
 
 from fcomp import outdir, robust, store
 from fcomp.backends import _backend, check_backend, choose_backend, effective_jobs
-from fcomp.conditioning import CHECK_LABEL, perturbed, with_spreads
+from fcomp.conditioning import CHECK_LABEL, PERTURBATIONS, perturbed, with_spreads
 from fcomp.config import Experiment, Run
 from fcomp.errors import ParameterError
 from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, response_metrics
@@ -417,17 +417,23 @@ def check_runs(runs: Sequence[Run], step: bool, conditioning: bool) -> list[Run]
     return step_checks(runs) if step else []
 
 
-def _stored_checks(runs: Sequence[Run], target: Path, derive: Callable[[Run], list[Run]]
+def _stored_checks(runs: Sequence[Run], target: Path, derive: Callable[[Run], list[Run]],
+                   probe: Callable[[Run], list[Run]] | None = None
                    ) -> dict[str, list[tuple[Run, dict[str, Any]]]]:
     """run_hash -> (derived run, its stored row) for each run of ``runs`` all of whose
     derived runs (``derive``) are on disk, measured under the same conventions (read under
-    the lock); runs whose derivation is refused are left out."""
+    the lock); runs whose derivation is refused are left out. ``probe``, a cheaper part of
+    ``derive``: a run that has probe runs, none of them on disk, is not derived at all."""
     own = {r.run_hash for r in runs}
-    if not any(p.stem not in own for p in store.run_dir(target).glob(f"*{store.RUN_SUFFIX}")):
-        return {}  # no file but the runs' own: no check to look for (deriving costs ~1 ms)
+    files = {p.stem for p in store.run_dir(target).glob(f"*{store.RUN_SUFFIX}")}
+    if not files - own:
+        return {}  # no file but the runs' own: no check to look for
     made: dict[str, list[Run]] = {}
     for r in runs:
         with contextlib.suppress(ParameterError):  # a step that cannot be halved: no check
+            probes = probe(r) if probe is not None else []
+            if probes and not any(d.run_hash in files for d in probes):
+                continue
             made[r.run_hash] = derive(r)
     wanted = {d.run_hash: d for ds in made.values() for d in ds}
     if not wanted:
@@ -452,7 +458,8 @@ def _conditioning_rows(runs: Sequence[Run], target: Path
                        ) -> dict[str, list[tuple[str, dict[str, Any]]]]:
     """run_hash -> (perturbation, stored row) of each perturbed run, for the runs of
     ``runs`` whose perturbed runs are all on disk."""
-    found = _stored_checks(runs, target, perturbed)
+    # probed by its first noise run (0.25 ms a run; deriving all of them costs 2.5 ms)
+    found = _stored_checks(runs, target, perturbed, lambda r: perturbed(r, PERTURBATIONS[1:2]))
     return {h: [(d.labels[CHECK_LABEL], row) for d, row in pairs] for h, pairs in found.items()}
 
 

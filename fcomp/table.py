@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any, Iterable
 from pydantic import BaseModel, ConfigDict
 
 from fcomp.conditioning import CONDITIONED, HIGH, LOW, SPREAD, moves
+from fcomp.conditioning import TOLERANCE as CONDITION_TOLERANCE
 from fcomp.errors import ParameterError
 from fcomp.paper import CASE_LABELS, TOLERANCE
 from fcomp.stepcheck import SUFFIX as STEP_SUFFIX
@@ -120,14 +121,18 @@ def _published(index: dict | None, parts: dict, column: float, metric: str) -> t
     return index.get((parts[CASE], metric, round(float(column), 9), k), (math.nan, ""))
 
 
-def _conditioning(run: pd.Series, metric: str) -> tuple[bool | None, float, float]:
-    """(whether the cell has one value, the least and the largest value) under the
-    conditioning check (fcomp.conditioning): None and NaNs where its run is not checked."""
+def _conditioning(run: pd.Series, metric: str) -> tuple[bool | None, float, float, bool]:
+    """(whether the cell has one value, the least and the largest value, whether the metric
+    is missing in some of the runs) under the conditioning check (fcomp.conditioning):
+    None, NaNs and False where its run is not checked. A metric without a tolerance of the
+    check (overshoot, iae, ...) follows its run's verdict."""
     checked = run.get(CONDITIONED)
     if checked is None or _norm(checked) is None or run["status"] != "ok":
-        return None, math.nan, math.nan
+        return None, math.nan, math.nan, False
     low, high = float(run[metric + LOW]), float(run[metric + HIGH])
-    return not moves(metric, float(run[metric + SPREAD])), low, high
+    width = float(run[metric + SPREAD])
+    single = not moves(metric, width) if metric in CONDITION_TOLERANCE else bool(checked)
+    return single, low, high, math.isinf(width)
 
 
 def in_range(paper: float, low: float, high: float, metric: str) -> bool:
@@ -143,7 +148,8 @@ def cells(df: pd.DataFrame, layout: TableLayout, pub: pd.DataFrame | None = None
     ``N`` is the run's predictor.N (None where the predictor does not act).
 
     Under a conditioning check, ``conditioned`` says whether the cell has one value (None:
-    not checked), ``low`` and ``high`` give our range; a cell without one value is never
+    not checked), ``low`` and ``high`` give our range (of the values present:
+    ``missing_in_some`` where some of the runs have none); a cell without one value is never
     ``within`` tolerance, ``in_range`` says whether the paper's value lies in our range.
     Table rows appear in the order of their first run (config order)."""
     import pandas as pd
@@ -158,7 +164,7 @@ def cells(df: pd.DataFrame, layout: TableLayout, pub: pd.DataFrame | None = None
             ours = float(run[metric])
             paper, marker = _published(index, parts, column, metric)
             diff = ours - paper if not (math.isnan(paper) or math.isnan(ours)) else math.nan
-            conditioned, low, high = _conditioning(run, metric)
+            conditioned, low, high, partly = _conditioning(run, metric)
             out.append({
                 "row": row_label(key, layout), **parts, "column": column, "metric": metric,
                 "ours": ours, "paper": paper, "diff": diff, "status": run["status"],
@@ -168,6 +174,7 @@ def cells(df: pd.DataFrame, layout: TableLayout, pub: pd.DataFrame | None = None
                 # value at h/2 - value at h (fcomp.stepcheck), NaN when not checked
                 "step_diff": float(run.get(metric + STEP_SUFFIX, math.nan)),
                 "conditioned": conditioned, "low": low, "high": high,
+                "missing_in_some": partly,
                 "in_range": conditioned is False and in_range(paper, low, high, metric),
                 "N": _norm(run.get("predictor.N")),
             })

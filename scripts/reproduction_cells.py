@@ -1,8 +1,9 @@
 """Every cell of Tables 2-3 outside the check's tolerance, with its likely cause.
 
-Reads the results under DIR (default results/), reruns the observer runs to see whether
-a_hat reached a bound of the projection (observer.a_max) after t = T_d, reruns each table
-at half its step to see which cells the step still moves by more than the tolerance, and
+Reads the results under DIR (default results/, swept with --check-conditioning), reruns
+the observer runs to see whether a_hat reached a bound of the projection (observer.a_max)
+after t = T_d, reads the step differences the results hold to see which cells the step
+still moves by more than the tolerance, lists the cells with no single value apart, and
 prints a
 markdown section for docs/reproduction.md: a legend of causes, the count per cause, and
 one line per cell outside tolerance. The causes are assigned by the rules in `causes()`
@@ -43,7 +44,8 @@ LEGEND = {
          "sticks before a_hat converges; at rest G(v) = 0 freezes e, eq. (6))",
     "S": "step-sensitive: at half the step the cell moves by more than the tolerance, so "
          "the number is not fixed by the model to the comparison's precision (with the "
-         "event-located method of the committed configs, no cell is)",
+         "event-located method of the committed configs, only cells that have no single "
+         "value either, below)",
     "H": "rise or settling time of an observer row whose estimate never touched a bound "
          "(in these tables the exact-velocity rows): the transient differs from the paper's "
          "without one identified cause",
@@ -67,26 +69,17 @@ def bound_hits(name: str) -> dict[tuple, bool]:
     return hits
 
 
-def step_spread(name: str) -> dict[tuple, dict[str, float]]:
-    """(case, k, T_d) -> |metric(h) - metric(h/2)| of the table's committed config."""
-    import tempfile
-
+def step_spread(root: Path, name: str) -> dict[tuple, dict[str, float]]:
+    """(case, k, T_d) -> |metric(h) - metric(h/2)|, from the step differences the committed
+    results hold (they are swept with --check-conditioning, whose runs include h/2)."""
     from fcomp import store
-    from fcomp.runner import sweep
+    from fcomp.stepcheck import SUFFIX
 
-    path = ROOT / "configs" / f"{name}.toml"
-    step = config.load(path).runs[0].params.solver.step  # one step for the whole table
-    frames = []
-    for h in (step, step / 2):
-        with tempfile.TemporaryDirectory() as out:
-            s = sweep(config.load(path, base={"solver.step": h}), out, jobs=2)
-            frames.append(store.read_table(s.out / "metrics.parquet")[0])
-    key = ["case", "observer.k", "measurement.delay"]
-    a, b = (f.set_index(key) for f in frames)
+    df, _ = store.read_table(root / name / "metrics.parquet")
     out = {}
-    for idx in a.index:
-        out[idx[0], float(idx[1]), round(float(idx[2]), 6)] = {
-            m: abs(a.at[idx, m] - b.at[idx, m]) for m in TOLERANCE}
+    for _, r in df.iterrows():
+        out[r["case"], float(r["observer.k"]), round(float(r["measurement.delay"]), 6)] = {
+            m: abs(float(r[m + SUFFIX])) for m in TOLERANCE}
     return out
 
 
@@ -129,20 +122,31 @@ def main(root: Path) -> None:
         print(f"| {k} | {v} |")
     for name, c in cells.items():
         hits = bound_hits(name)
-        spreads = step_spread(name)
+        spreads = step_spread(root, name)
         lines, count = [], Counter()
-        for rec in c[~c["within"]].rename(columns={"observer.k": "k"}).itertuples():
+        ill = c[c["conditioned"] == False]  # noqa: E712 (None: not checked)
+        single = c[c["conditioned"] != False]  # noqa: E712
+        for rec in single[~single["within"]].rename(columns={"observer.k": "k"}).itertuples():
             key = (rec.case, float(rec.k), round(float(rec.column), 6))
             cs = causes(rec, hits.get(key, False), spreads.get(key))
             count.update(cs)
             ours = "n/a" if np.isnan(rec.ours) else f"{rec.ours:.3f}"
             lines.append(f"| {rec.row} | {rec.column:g} | {rec.metric} | {ours} | "
                          f"{rec.paper:.2f} | {rec.diff:+.2f} | {' '.join(cs)} |")
-        print(f"\n## {name}: {len(lines)} of {len(c)} cells outside\n")
+        print(f"\n## {name}: {len(lines)} of {len(single)} cells with one value outside\n")
         print("Cells per cause (a cell may have several): "
               + ", ".join(f"{k} {count[k]}" for k in sorted(count)) + "\n")
         print("| row | T_d | metric | ours | paper | diff | causes |\n|---|---|---|---|---|---|---|")
         print("\n".join(lines))
+        print(f"\n### {name}: {len(ill)} cells with no single value\n")
+        print("No number to compare: under the conditioning check (docs/conditioning.md) a "
+              "perturbation far below any sensor's resolution moves them by more than 0.01 s "
+              "/ 0.001. Our range, and whether the paper's value lies in it (widened by the "
+              "tolerance):\n")
+        print("| row | T_d | metric | our range | paper | paper in range |\n|---|---|---|---|---|---|")
+        for rec in ill.itertuples():
+            print(f"| {rec.row} | {rec.column:g} | {rec.metric} | {rec.low:.3f}-{rec.high:.3f} "
+                  f"| {rec.paper:.2f} | {'yes' if rec.in_range else 'no'} |")
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -176,24 +177,57 @@ def test_readme_library_example_prints_the_committed_table_cell():
 
 
 def test_reproduction_counts_are_those_of_the_committed_results():
+    """README's and docs/reproduction.md's counts against results/: cells with one value
+    under the conditioning check, those within tolerance (per metric), the cells with no
+    single value and how many of them hold the paper's value, and the runs without one."""
     from fcomp.reproduce import paper_cells
+    from fcomp.store import read_table
 
+    metrics = ("rise_time", "settling_time", "steady_state")
     cells = paper_cells(COMMITTED)
-    within = {name: (int(c["within"].sum()), len(c)) for name, c in cells.items()}
-    m = re.search(r"(\d+) of Table 2's (\d+) cells and (\d+) of Table 3's", README.read_text())
+    counts = {}
+    for name, c in cells.items():
+        single, ill = c[c["conditioned"] != False], c[c["conditioned"] == False]  # noqa: E712
+        counts[name] = {
+            "single": len(single), "within": int(single["within"].sum()),
+            "per_metric": tuple((int(single[single["metric"] == m]["within"].sum()),
+                                 int((single["metric"] == m).sum())) for m in metrics),
+            "ill": len(ill), "in_range": int(ill["in_range"].sum()),
+        }
+    readme = README.read_text()
+    m = re.search(r"(\d+) of Table 2's (\d+) cells with one value and (\d+) of Table 3's "
+                  r"(\d+) are\s+within", readme)
     assert m, "README: the reproduction's counts"
-    assert (int(m[1]), int(m[2])) == within["table2"]
-    assert (int(m[3]), 126) == within["table3"]
+    assert tuple(map(int, m.groups())) == (counts["table2"]["within"], counts["table2"]["single"],
+                                           counts["table3"]["within"], counts["table3"]["single"])
+    m = re.search(r"(\d+) and (\d+) cells have no\s+single value", readme)
+    assert m and (int(m[1]), int(m[2])) == (counts["table2"]["ill"], counts["table3"]["ill"])
     summary = (ROOT / "docs" / "reproduction.md").read_text()
     for table, label in (("table2", "Table 2 (Coulomb)"), ("table3", "Table 3 (LuGre)")):
-        c = cells[table]
-        row = re.search(rf"^\| {re.escape(label)} \| \*\*(\d+) / (\d+)\*\* \| (\d+) / 42 "
-                        r"\| (\d+) / 42 \| (\d+) / 42 \|$", summary, re.M)
+        n = counts[table]
+        row = re.search(rf"^\| {re.escape(label)} \| (\d+) / 126 \| \*\*(\d+) / (\d+)\*\* "
+                        r"\| (\d+) / (\d+) \| (\d+) / (\d+) \| (\d+) / (\d+) \| (\d+) "
+                        r"\| (\d+) / (\d+) \|$", summary, re.M)
         assert row, label
-        per_metric = tuple(int(c[c["metric"] == m]["within"].sum())
-                           for m in ("rise_time", "settling_time", "steady_state"))
-        assert (int(row[1]), int(row[2])) == within[table]
-        assert tuple(map(int, row.groups()[2:])) == per_metric
+        got = tuple(map(int, row.groups()))
+        assert got[:3] == (n["single"], n["within"], n["single"]), label
+        assert got[3:9] == tuple(x for pair in n["per_metric"] for x in pair), label
+        assert got[9:] == (n["ill"], n["in_range"], n["ill"]), label
+    runs = {t: read_table(COMMITTED / t / "metrics.parquet")[0] for t in ("table2", "table3")}
+    ill_runs = {t: int((df["conditioned"] == False).sum()) for t, df in runs.items()}  # noqa: E712
+    m = re.search(r"In Table 2, (\d+) of the\s+42 runs have no single value, in Table 3 (\d+)",
+                  summary)
+    assert m and (int(m[1]), int(m[2])) == (ill_runs["table2"], ill_runs["table3"])
+    from fcomp.stepcheck import SUFFIX, STEP_TOLERANCE
+
+    moved = {t: df[[m + SUFFIX for m in STEP_TOLERANCE]].abs().gt(
+        pd.Series({m + SUFFIX: tol for m, tol in STEP_TOLERANCE.items()})).any(axis=1)
+        for t, df in runs.items()}
+    m = re.search(r"half-step runs move (\d+) of Table 2's\s+42 runs at the committed step "
+                  r"and\s+none of Table 3's", summary)
+    assert m and int(m[1]) == int(moved["table2"].sum()) and not moved["table3"].any()
+    # and each of them has no single value
+    assert not (moved["table2"] & (runs["table2"]["conditioned"] != False)).any()  # noqa: E712
 
 
 def test_readme_speed_numbers_are_the_benchmark_file():
@@ -282,3 +316,27 @@ def test_simulate_help_lists_keys_units_statuses_and_an_example():
     runner = doctest.DocTestRunner(optionflags=FLAGS)
     runner.run(test)
     assert runner.tries == 5 and runner.failures == 0
+
+
+def test_reproduction_cause_counts_are_those_of_reproduction_cells_md():
+    """docs/reproduction.md's table of causes against docs/reproduction-cells.md, which
+    scripts/reproduction_cells.py writes from results/ (its cells per cause, and the cells
+    outside tolerance and without a single value per table)."""
+    cells = (ROOT / "docs" / "reproduction-cells.md").read_text()
+    per_table = [dict((k, int(n)) for k, n in re.findall(r"([A-Z]) (\d+)", line))
+                 for line in re.findall(r"^Cells per cause.*?: (.*)$", cells, re.M)]
+    outside = [int(n) for n in re.findall(r"^## table\d: (\d+) of \d+ cells with one value",
+                                          cells, re.M)]
+    ill = [int(n) for n in re.findall(r"^### table\d: (\d+) cells with no single value",
+                                      cells, re.M)]
+    assert len(per_table) == len(outside) == len(ill) == 2
+    summary = (ROOT / "docs" / "reproduction.md").read_text()
+    m = re.search(r"Of the\s+(\d+) \+ (\d+) cells with one value outside tolerance", summary)
+    assert m and [int(m[1]), int(m[2])] == outside
+    for cause in "DFHBEGS":
+        row = re.search(rf"^\| {cause} \| (\d+) \+ (\d+) \|", summary, re.M)
+        assert row, cause
+        assert [int(row[1]), int(row[2])] == [t.get(cause, 0) for t in per_table], cause
+    m = re.search(r"The (\d+) \+ (\d+) cells with no single value are not in these counts",
+                  summary)
+    assert m and [int(m[1]), int(m[2])] == ill

@@ -124,13 +124,17 @@ def _cell(table: str, case: str, k: float, delay: float, **base):
 
 
 @pytest.mark.parametrize("case, k, delay, base", [
-    # with the default (no stiction reading) this cell has no single value: the sign of a
-    # creeping v_hat decides it (tests/test_conditioning.py); with the reading it has one
+    # by default (no stiction reading) even the step moves this cell: the sign of a
+    # creeping v_hat of 1e-12 m/s and less decides it, and rounding decides that sign; with
+    # the reading of 1e-9 m/s it converges in the step. Under the conditioning check it has
+    # no single value either way (tests/test_conditioning.py, docs/conditioning.md)
     ("pade1", 5.0, 0.2, {"friction.rest_velocity": 1e-9}),
     ("heun", 1.0, 0.2, {}), ("none", 5.0, 0.2, {})])
-def test_a_table2_cell_has_one_answer(case, k, delay, base):
+def test_a_table2_cell_converges_in_the_step(case, k, delay, base):
     """Cells of Table 2 that plain RK4 gives no limit for (settling times moving by seconds
-    between h and h/2): with rk4_events the metrics at h and h/2 agree to 0.01 s / 0.001."""
+    between h and h/2): with rk4_events the metrics at h and h/2 agree to 0.01 s / 0.001.
+    Converging in the step is not having one value: the conditioning check marks all
+    three (tests/test_conditioning.py)."""
     run = _cell("table2", case, k, delay, **{"solver.method": "rk4_events", **base})
     out = []
     for h in (1e-3, 5e-4):

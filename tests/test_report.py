@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import io
 import math
+import re
 from pathlib import Path
 
 import pandas as pd
@@ -72,8 +73,9 @@ def test_paper_n_marks_follow_the_cells_with_a_reduced_n():
     assert marked == int((paper["N"] == 1).sum()) == 27
     assert "* N = 1 (the paper's footnotes)" in text
     table3 = report(RESULTS / "table3", "markdown")
-    for mark in ("*", "†"):
-        assert table3.count(f"{mark} (") == int((published(3)["marker"] == mark).sum())
+    for mark in ("*", "†"):  # the N mark, then the step's and the conditioning's if any
+        found = re.findall(rf"{re.escape(mark)}‡?§? \(", table3)
+        assert len(found) == int((published(3)["marker"] == mark).sum())
 
 
 def test_the_column_axis_is_named_from_the_config(tmp_path):

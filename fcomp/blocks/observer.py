@@ -55,7 +55,7 @@ def g_prime(code: int, v: float, k: float, alpha: float, mu: float) -> float:
 @njit(inline=True)
 def compensation_sign(p, v_hat: float) -> float:
     """The sign of v_hat in u = u_c + M a_hat sgn(v_hat) and in eq. (32): sgn with
-    sgn(0) = 0 as printed; or, with observer.sign, 0 inside the dead band |v_hat| < eps,
+    sgn(0) = 0 as printed; or, with observer.sign, 0 inside the dead band |v_hat| <= eps,
     or the smooth tanh(v_hat / eps). Both variants tend to sgn as eps -> 0."""
     if p.observer_sign == TANH:
         return math.tanh(v_hat / p.observer_sign_eps)
