@@ -340,3 +340,24 @@ def test_reproduction_cause_counts_are_those_of_reproduction_cells_md():
     m = re.search(r"The (\d+) \+ (\d+) cells with no single value are not in these counts",
                   summary)
     assert m and [int(m[1]), int(m[2])] == ill
+
+
+def test_candidate_table_committed_row_is_the_committed_results():
+    """docs/reproduction.md's whole-table comparison counts every cell by its run's own
+    value (scripts/studies/candidates.py sweeps without the conditioning check): its
+    'committed' row against results/, per table and metric."""
+    from fcomp.paper import TOLERANCE
+    from fcomp.reproduce import paper_cells
+
+    cells = paper_cells(COMMITTED)
+    own = {}
+    for name, c in cells.items():
+        ok = c["diff"].abs() <= c["metric"].map(TOLERANCE)
+        own[name] = (int(ok.sum()), *(int(ok[c["metric"] == m].sum())
+                                      for m in ("rise_time", "settling_time", "steady_state")))
+    text = (ROOT / "docs" / "reproduction.md").read_text()
+    row = re.search(r"^\| \*\*committed\*\* [^|]*\| \*\*(\d+)\*\* \((\d+)/(\d+)/(\d+)\) "
+                    r"\| \*\*(\d+)\*\* \((\d+)/(\d+)/(\d+)\) \|", text, re.M)
+    assert row
+    got = tuple(map(int, row.groups()))
+    assert got[:4] == own["table2"] and got[4:] == own["table3"]

@@ -145,13 +145,13 @@ def test_report_of_a_sampled_sweep(tmp_path):
 
 
 def test_the_example_of_docs_configs_loads():
-    """The sampled block of docs/configs.md, with the cases it names, expands as described."""
+    """The sampled config of docs/configs.md (a whole config, with the cases it names)
+    expands as described."""
     from pathlib import Path
 
     text = (Path(__file__).resolve().parents[1] / "docs" / "configs.md").read_text()
     block = text.split("## Sampled axes", 1)[1].split("```toml", 1)[1].split("```", 1)[0]
-    raw = config.tomllib.loads('name = "doc"\n[cases.pade1]\n"predictor.name" = "pade1"\n'
-                               '[cases.heun]\n"predictor.name" = "heun"\n' + block)
+    raw = config.tomllib.loads(block)
     exp = config.from_dict(raw)
     assert len(exp.runs) == 2 * 200
     assert _draws(exp, "measurement.delay")[:200].tolist() == \
