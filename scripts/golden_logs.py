@@ -59,6 +59,33 @@ CONFIGS = {
     "coulomb_exact_nocomp": {**TABLE2, "friction.model": "coulomb", "predictor.name": "exact",
                              "observer.compensation": False, "measurement.delay": 0.3,
                              "solver.horizon": 2.0},
+    # the event-located method that both paper tables use, and its options
+    "events_table2_pade1": {**TABLE2, "friction.model": "coulomb", "predictor.name": "pade1",
+                            "observer.k": 5.0, "solver.method": "rk4_events",
+                            "solver.step": 1e-3, "solver.horizon": 3.0},
+    "events_lugre_none": {**TABLE2, "friction.model": "lugre", "predictor.name": "none",
+                          "observer.k": 3.0, "measurement.delay": 0.2,
+                          "solver.method": "rk4_events", "solver.step": 2.5e-4,
+                          "solver.horizon": 2.0},
+    "events_stick_slip_deadband": {"friction.model": "stick_slip", "predictor.name": "euler",
+                                   "observer.sign": "deadband", "observer.sign_eps": 1e-4,
+                                   "friction.rest_velocity": 1e-9, "measurement.bias_v": 1e-9,
+                                   "reference.kind": "square", "reference.period": 1.0,
+                                   "friction.fc_step": 0.5, "friction.fc_step_time": 0.7,
+                                   "solver.method": "rk4_events", "solver.step": 1e-3,
+                                   "solver.horizon": 2.0, "solver.log_interval": 0.005},
+    "events_viscous_tanh": {**TABLE2, "friction.model": "coulomb_viscous",
+                            "predictor.name": "heun", "observer.sign": "tanh",
+                            "observer.sign_eps": 1e-2, "solver.method": "rk4_events",
+                            "solver.step": 1e-3, "solver.horizon": 2.0},
+    # no feedback: the reference is the applied force (5 N > Fc, the mass breaks away)
+    "open_loop_coulomb": {"friction.model": "coulomb", "controller.form": "open_loop",
+                          "reference.amplitude": 5.0, "solver.horizon": 1.0,
+                          "solver.log_interval": 0.005},
+    "open_loop_events": {"friction.model": "coulomb", "controller.form": "open_loop",
+                         "reference.kind": "sine", "reference.amplitude": 5.0,
+                         "solver.method": "rk4_events", "solver.step": 1e-3,
+                         "solver.horizon": 2.0, "solver.log_interval": 0.005},
 }
 
 

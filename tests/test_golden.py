@@ -31,3 +31,21 @@ def test_kernel_reproduces_golden_log_bit_for_bit(name):
     assert log.shape == expected.shape
     differ = ~((log == expected) | (np.isnan(log) & np.isnan(expected)))
     assert not differ.any(), f"{differ.sum()} values differ, first at row/col {np.argwhere(differ)[0]}"
+
+
+def test_golden_configs_use_every_registered_choice():
+    """Between them the golden configurations use every name of every registered choice
+    (fcomp.registry.CHOICES: friction model, observer function and sign, predictor,
+    reference, controller form, method, delay interpolation), defaults included, so that a
+    refactoring of any block is caught by some golden log."""
+    from fcomp.params import flatten, make_params
+    from fcomp.registry import CHOICES
+
+    used = {key: set() for key in CHOICES}
+    for over in CONFIGS.values():
+        flat = flatten(make_params(over))
+        for key in CHOICES:
+            used[key].add(flat[key])
+    missing = {key: sorted(set(names) - used[key]) for key, names in CHOICES.items()
+               if set(names) - used[key]}
+    assert not missing, missing
