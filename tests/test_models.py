@@ -1,0 +1,84 @@
+"""Every registered friction model under every registered method, against an oracle.
+
+A sliding mass pushed by a constant force in open loop (controller.form = "open_loop",
+no compensation, no reference filter) never reverses, so every method must give the same
+motion: the analytic one where there is one (no friction, Coulomb, Coulomb with viscous
+friction, Karnopp's stick-slip outside its band), else plain RK4 at a step far below the
+model's time constants (LuGre's bristles). A model added to the registry without its branch
+in one of the methods (the event method's mode_friction, say, would silently apply Coulomb
+physics) fails here, and so does a model missing from a derived table.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fcomp.params import make_params
+from fcomp.registry import CHOICES, FRICTION, METHOD
+from fcomp.relevance import FRICTION_USES, unused
+from fcomp.simulate import simulate
+
+M, FORCE, V0, HORIZON = 5.0, 10.0, 0.5, 1.0
+BASE = {"controller.form": "open_loop", "observer.compensation": False,
+        "reference.filter": False, "reference.amplitude": FORCE, "plant.v0": V0,
+        "solver.horizon": HORIZON, "solver.log_interval": 0.01}
+#: The step of each method here [s].
+STEP = {"rk4": 1e-4, "rk4_lugre_exp": 1e-4, "rk4_events": 1e-3}
+
+
+def _analytic(model: str, t: np.ndarray) -> np.ndarray | None:
+    """v(t) of M dv/dt = FORCE - F(v) from v(0) = V0 > 0, where F has a closed form."""
+    p = make_params({"friction.model": "coulomb"}).friction
+    if model == "none":
+        return V0 + FORCE / M * t
+    if model in ("coulomb", "stick_slip"):  # Karnopp slides at Fc outside its band
+        return V0 + (FORCE - p.Fc) / M * t
+    if model == "coulomb_viscous":
+        v_inf = (FORCE - p.Fc) / p.Fv
+        return v_inf + (V0 - v_inf) * np.exp(-p.Fv / M * t)
+    return None
+
+
+def _run(model: str, method: str):
+    r = simulate({**BASE, "friction.model": model, "solver.method": method,
+                  "solver.step": STEP[method]})
+    assert r.status == "ok", (model, method, r.status)
+    return r
+
+
+def test_every_registered_friction_model_has_its_derived_entries():
+    for model in FRICTION:
+        assert model in FRICTION_USES, model
+        # loading a config that names it validates and derives its unused parameters
+        assert isinstance(unused(make_params({"friction.model": model})), (set, frozenset))
+    assert set(CHOICES["friction.model"]) == set(FRICTION)
+
+
+@pytest.mark.parametrize("method", sorted(METHOD))
+@pytest.mark.parametrize("model", sorted(FRICTION))
+def test_a_pushed_sliding_mass_moves_alike_under_every_method(model, method):
+    exact = _analytic(model, np.linspace(0.0, HORIZON, round(HORIZON / 0.01) + 1))
+    if exact is None:  # LuGre: no closed form, convergence to a fine RK4 solution instead
+        return _converges(model, method)
+    r = _run(model, method)
+    assert np.all(r.data["v"] > 0)  # it never stops: no stick logic is involved
+    err = float(np.max(np.abs(r.data["v"] - exact)))
+    assert err <= 1e-9 * float(np.max(np.abs(exact))), (model, method, err)
+
+
+def _converges(model: str, method: str) -> None:
+    """The bristle state's transient (a time constant of about 0.1 ms here) has no closed
+    form: against plain RK4 at 1e-6 s, the method's error falls at least like h^2.5 from
+    h to h/2 (RK4, with the exponential bristle step on each stage; measured 3.1-3.9) and
+    is below 1e-4 m/s at h/2."""
+    ref = simulate({**BASE, "friction.model": model, "solver.method": "rk4",
+                    "solver.step": 1e-6}).data["v"]
+    h = {"rk4": 2e-5, "rk4_lugre_exp": 1e-4, "rk4_events": 5e-4}[method]
+    errs = []
+    for step in (h, h / 2):
+        r = simulate({**BASE, "friction.model": model, "solver.method": method,
+                      "solver.step": step})
+        assert r.status == "ok" and np.all(r.data["v"] > 0)
+        errs.append(float(np.max(np.abs(r.data["v"] - ref))))
+    assert errs[1] <= 1e-4 and errs[0] / errs[1] >= 2 ** 2.5, (model, method, errs)
