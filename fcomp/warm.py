@@ -65,11 +65,18 @@ def _warm(method: str) -> float:
 
 
 def main() -> None:
-    print("fcomp: compiling the kernels once for this machine (a minute or two; later runs "
-          "load them from numba's cache)", flush=True)
+    """Compile the kernels numba's cache does not hold, in parallel, saying so only when
+    one compiles; load the others (a fraction of a second)."""
+    todo = [m for m in KERNEL_METHODS if not cached(m)]
+    if not todo:
+        print("fcomp: kernels already compiled for this machine (numba's cache)", flush=True)
+        return
+    print(f"fcomp: compiling the {' and '.join(todo)} kernel{'s' * (len(todo) > 1)} once for "
+          "this machine (a minute or two; later runs load them from numba's cache)",
+          flush=True)
     start = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=len(KERNEL_METHODS)) as pool:
-        took = dict(zip(KERNEL_METHODS, pool.map(_warm, KERNEL_METHODS)))
+    with ProcessPoolExecutor(max_workers=len(todo)) as pool:
+        took = dict(zip(todo, pool.map(_warm, todo)))
     each = ", ".join(f"{m} {s:.0f} s" for m, s in took.items())
     print(f"fcomp: kernels ready in {time.perf_counter() - start:.0f} s ({each})", flush=True)
 

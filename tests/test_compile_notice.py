@@ -87,3 +87,14 @@ def test_quiet_progress_says_nothing_of_compiling(small_config):
     before = sim.compile_notice
     with SweepProgress(config.load(small_config), "off"):
         assert sim.compile_notice is before
+
+
+def test_the_install_step_says_compiling_only_for_what_it_compiles(monkeypatch, capsys):
+    """python -m fcomp.warm: nothing compiles when the cache holds both kernels, and then
+    it says so instead of 'compiling' (issue 23)."""
+    import fcomp.warm
+
+    monkeypatch.setattr(fcomp.warm, "cached", lambda method: True)
+    fcomp.warm.main()
+    assert capsys.readouterr().out == ("fcomp: kernels already compiled for this machine "
+                                       "(numba's cache)\n")

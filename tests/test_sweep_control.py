@@ -237,7 +237,11 @@ def test_the_install_step_compiles_both_kernels(small_config, tmp_path):
     assert warm.returncode == 0, warm.stderr
     after = subprocess.run(probe, capture_output=True, text=True, env=env, check=True)
     assert after.stdout.split() == ["True", "True"]
-    assert warm.stdout.startswith("fcomp: compiling the kernels once for this machine")
+    assert warm.stdout.startswith("fcomp: compiling the rk4_events and rk4 kernels once for "
+                                  "this machine")
+    again = subprocess.run([sys.executable, "-m", "fcomp.warm"], capture_output=True,
+                           text=True, env=env, timeout=900)
+    assert again.stdout == "fcomp: kernels already compiled for this machine (numba's cache)\n"
     for method in ("rk4", "rk4_events"):
         res = subprocess.run([sys.executable, "-m", "fcomp", "sweep", str(small_config), "--out",
                               str(tmp_path / method), "--only", "case=no_friction", "--set",
