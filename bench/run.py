@@ -391,6 +391,7 @@ def render(res) -> str:
     L += c_loop_section()
     L += convergence_sections()
     L += step_halving_section()
+    L += conditioning_cost_section()
     L += sweep_sections()
     L += ["## Notes", "", textwrap.dedent(NOTES).strip(), ""]
     return "\n".join(L)
@@ -433,29 +434,112 @@ def step_halving_section() -> list[str]:
     if not path.exists():
         return []
     d = json.loads(path.read_text())
+    updated = "".join(f"; rerun {u['date']}: {', '.join(u['ladders'])}"
+                      for u in d.get("updated", []))
     return ["### Event location: every run of Tables 2 and 3 at h and h/2", "",
             f"From `python bench/step_halving.py` (bench/results/step_halving.json, "
-            f"{d['elapsed_s']:.0f} s on 2 workers, process CPU time). Each run of the "
-            "committed configs, with its method and step replaced, is run at h and h/2; it "
-            "agrees when its rise and settling times move by at most 0.01 s and its steady "
-            "state by at most 0.001.", "", step_halving.markdown(d), "",
-            textwrap.dedent(STEP_HALVING_NOTES).strip(), ""]
+            f"{d['elapsed_s']:.0f} s on 2 workers, process CPU time{updated}). Each run of "
+            "the committed configs, with its method and step replaced, is run at h and h/2; "
+            "it agrees when its rise and settling times move by at most 0.01 s and its "
+            "steady state by at most 0.001.", "", step_halving.markdown(d), "",
+            *step_halving_notes(d), ""]
 
 
-#: What the step-halving table shows (figures from bench/results/step_halving.json).
-STEP_HALVING_NOTES = """\
-- Plain rk4 reaches 40 of 42 on neither table at any step tried: the sign friction and the
-  sgn(v_hat) of the compensation switch at the step's resolution, so its error shrinks only
-  as h (tests/test_events.py: order 1.00 with Coulomb switching, 4.0 for rk4_events). At the
-  smallest rk4 steps tried, rk4_events at the committed step costs 6.4x less CPU per
-  simulated second on Table 2 (2.03 against 12.94 ms, 42 against 32 runs agreeing) and 3.2x
-  less on Table 3 (7.98 against 25.15 ms, 42 against 39).
-- LuGre is smooth in v, but the compensation's sign is not: 975 located events a run
-  (median) make a Table 3 step cost about 2 us against rk4's 0.26 us; 2.5e-4 s is the
-  largest step at which every run agrees.
-- `fcomp sweep CONFIG --check-step` is the same check on any sweep, stored per run
-  (`{metric}_step_diff` in metrics.parquet) and marked per cell by `fcomp report`.
-"""
+def conditioning_cost_section() -> list[str]:
+    """What --check-conditioning costs a paper table's sweep, from
+    bench/conditioning_cost.py's JSON."""
+    path = ROOT / "bench" / "results" / "conditioning_cost.json"
+    if not path.exists():
+        return []
+    d = json.loads(path.read_text())
+    L = ["### The conditioning check's cost", "",
+         f"From `python bench/conditioning_cost.py` (bench/results/conditioning_cost.json, "
+         f"{d['date']}, medians of {d['repeat']} interleaved repetitions, wall time on "
+         f"{d['workers']} loky workers, fresh directories): each paper table swept as "
+         "committed and with `--check-conditioning` (each run again under 9 or 10 "
+         "perturbations, docs/model.md).", "",
+         "| table | runs | sweep [s] | runs with the check | sweep with the check [s] | ratio |",
+         "|---|---|---|---|---|---|"]
+    for t, r in d["tables"].items():
+        L.append(f"| {t} | {r['runs']} | {r['plain_s']:.1f} | {r['runs_checked']} | "
+                 f"{r['checked_s']:.1f} | {r['ratio']:.1f}x |")
+    L += ["", "A perturbed run costs more than its run where noise on v_o makes the "
+          "compensation's sign switch often: more located events per run. The default "
+          "sweep does not run the check.", ""]
+    return L
+
+
+#: The committed method and step of each paper table.
+COMMITTED_STEPS = {"table2": ("rk4_events", 1e-3), "table3": ("rk4_events", 2.5e-4)}
+
+
+def step_halving_notes(d: dict) -> list[str]:
+    """What the step-halving table shows, its figures read from the JSON (and, for the
+    runs that move, the committed results' conditioning check)."""
+    def row(table, method, h=None):
+        rows = [r for r in d["tables"][table] if r["method"] == method]
+        return min(rows, key=lambda r: r["h"]) if h is None else \
+            next(r for r in rows if abs(r["h"] - h) < 1e-15)
+
+    rerun = {lad for u in d.get("updated", []) for lad in u["ladders"]}
+    parts = []
+    for table, name in (("table2", "Table 2"), ("table3", "Table 3")):
+        method, h = COMMITTED_STEPS[table]
+        ev, fine = row(table, method, h), row(table, "rk4")
+        if f"{table}:{method}" in rerun:  # CPU times of two runs of the study: no ratio
+            parts.append(f"on {name} {ev['agree']} against {fine['agree']} runs agree (its "
+                         f"{method} rows were rerun, so their CPU times are not compared "
+                         "with the others')")
+        else:
+            parts.append(f"on {name} it costs {fine['cpu_ms_per_s'] / ev['cpu_ms_per_s']:.1f}x "
+                         f"less CPU per simulated second ({ev['cpu_ms_per_s']:.2f} against "
+                         f"{fine['cpu_ms_per_s']:.2f} ms, {ev['agree']} against "
+                         f"{fine['agree']} runs agreeing)")
+    ev3 = row("table3", *COMMITTED_STEPS["table3"])
+    return [
+        "- Plain rk4 reaches 40 of 42 on neither table at any step tried: the sign friction "
+        "and the sgn(v_hat) of the compensation switch at the step's resolution, so its "
+        "error shrinks only as h (tests/test_events.py: order 1.00 with Coulomb switching, "
+        "4.0 for rk4_events). Against the smallest rk4 steps tried, with rk4_events at the "
+        f"committed step: {parts[0]}; {parts[1]}.",
+        f"- LuGre is smooth in v, but the compensation's sign is not: "
+        f"{ev3['events_median']:.0f} located events a run (median) at the committed step.",
+        *_moved_runs_note(d),
+        "- `fcomp sweep CONFIG --check-step` is the same check on any sweep, stored per run "
+        "(`{metric}_step_diff` in metrics.parquet) and marked per cell by `fcomp report`; "
+        "`--check-conditioning` includes it.",
+    ]
+
+
+def _moved_runs_note(d: dict) -> list[str]:
+    """Whether the runs rk4_events does not converge on are runs with no single value in
+    the committed results (swept with --check-conditioning)."""
+    import pandas as pd
+
+    out = []
+    for table in ("table2", "table3"):
+        path = ROOT / "results" / table / "metrics.parquet"
+        moved = {m for r in d["tables"][table] if r["method"] == "rk4_events"
+                 for m in r["moved"]}
+        if not moved or not path.exists():
+            continue
+        df = pd.read_parquet(path)
+        if "conditioned" not in df:
+            continue
+        ill = 0
+        for label in moved:
+            sel = pd.Series(True, index=df.index)
+            for part in label.split(", "):
+                key, value = part.split("=", 1)
+                col = df[key]
+                sel &= (col.astype(str) == value) if col.dtype == object or \
+                    str(col.dtype) in ("category", "string") else (col - float(value)).abs() < 1e-9
+            ill += bool((df.loc[sel, "conditioned"] == False).all() and sel.any())  # noqa: E712
+        out.append(f"- {table}: of the {len(moved)} runs that rk4_events moves at some step, "
+                   f"{ill} have no single value under the conditioning check of the "
+                   "committed results (docs/conditioning.md): a sign that rounding decides, "
+                   "of which the step is one more perturbation.")
+    return out
 
 
 def convergence_sections() -> list[str]:

@@ -1,6 +1,7 @@
 """Does each cell of Tables 2 and 3 have one answer? The whole tables at h and h/2, per method.
 
     python bench/step_halving.py [--quick] [--out bench/results/step_halving.json]
+    python bench/step_halving.py --update table2:rk4_events   # one ladder again, the rest kept
 
 For each table (the runs of configs/table2.toml and table3.toml exactly as committed, with
 the solver method and step replaced) and each method on a ladder of steps, every run is
@@ -78,12 +79,18 @@ def agree(a: dict, b: dict) -> bool:
     return True
 
 
-def study(workers: int, quick: bool) -> dict:
+def study(workers: int, quick: bool, only: set[tuple[str, str]] | None = None,
+          previous: dict | None = None) -> dict:
+    """The whole study; with ``only`` ((table, method) pairs) the ladders of those alone,
+    the other rows and the limit kept from ``previous``."""
     out = {"tolerances": TOL, "tables": {}}
     with ProcessPoolExecutor(workers) as ex:
         for table, ladder in LADDERS.items():
             rows = []
             for method, steps in ladder:
+                if only is not None and (table, method) not in only:
+                    rows += [r for r in previous["tables"][table] if r["method"] == method]
+                    continue
                 steps = steps[:2] if quick else steps
                 results = {}
                 for h in sorted({s for h in steps for s in (h, h / 2)}, reverse=True):
@@ -101,6 +108,9 @@ def study(workers: int, quick: bool) -> dict:
                     print(f"{table} {method} h={h:g}: {rows[-1]['agree']}/{len(a)} agree",
                           flush=True)
             out["tables"][table] = rows
+        if only is not None:
+            out["limit"] = previous["limit"]
+            return out
         # the limit of the rows rk4 converges on
         limit = []
         for table, h_events in (("table2", 1e-3), ("table3", 5e-4)):
@@ -144,10 +154,24 @@ def main(argv=None) -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--quick", action="store_true", help="two steps per method only")
     ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--update", action="append", metavar="TABLE:METHOD", default=None,
+                    help="rerun only these ladders (e.g. table2:rk4_events) and keep the "
+                         "other rows of the existing JSON; repeatable")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
-    res = study(a.workers, a.quick)
-    res["elapsed_s"] = time.perf_counter() - t0
+    if a.update:
+        import datetime
+
+        previous = json.loads(Path(a.out).read_text())
+        only = {tuple(u.split(":", 1)) for u in a.update}
+        res = study(a.workers, a.quick, only, previous)
+        res["elapsed_s"] = previous["elapsed_s"]
+        res["updated"] = previous.get("updated", []) + [
+            {"date": datetime.date.today().isoformat(), "ladders": sorted(a.update),
+             "elapsed_s": round(time.perf_counter() - t0, 1)}]
+    else:
+        res = study(a.workers, a.quick)
+        res["elapsed_s"] = time.perf_counter() - t0
     Path(a.out).parent.mkdir(parents=True, exist_ok=True)
     Path(a.out).write_text(json.dumps(res, indent=1))
     print(markdown(res))
