@@ -222,84 +222,113 @@ def _summary_line(s, of: int) -> str:
 
 @app.command()
 def tune(
-    config: Annotated[Path, typer.Argument(help="Experiment config (TOML); every run is a cell.")],
-    param: Annotated[str, typer.Option(help="The parameter to tune, e.g. predictor.N.")],
-    bounds: Annotated[tuple[float, float], typer.Option(help="LOW HIGH of the search.")],
+    config: Annotated[str, typer.Argument(metavar="CONFIG", help=CONFIG_HELP + " Every run "
+                                          "is a cell.", show_default=False)],
+    param: Annotated[str, typer.Option(
+        metavar="KEY", help="The parameter to tune, e.g. predictor.N.", show_default=False)],
+    bounds: Annotated[tuple[float, float], typer.Option(
+        metavar="LOW HIGH", help="The interval of the search.", show_default=False)],
     log: Annotated[bool, typer.Option("--log", help="Search in log10 of the parameter.")] = False,
     objective: Annotated[str, typer.Option(
+        metavar="METRIC|stable",
         help="A metric to minimise (settling_time, rise_time, iae, ...) or 'stable' for "
              "the largest value at which the run stays bounded and settles.")] = "settling_time",
-    grid: Annotated[int, typer.Option(help="Points of the coarse grid.")] = 9,
+    grid: Annotated[int, typer.Option(metavar="N", help="Points of the coarse grid.")] = 9,
     xtol: Annotated[Optional[float], typer.Option(
-        help="Tolerance of the refinement or bisection, in the search variable (log10 "
-             "units with --log); default 1e-3 of the search interval.")] = None,
+        metavar="TOL", help="Tolerance of the refinement or bisection, in the search variable "
+                            "(log10 units with --log); default 1e-3 of the search interval.",
+        show_default=False)] = None,
+    only: Annotated[list[str], typer.Option(
+        "--only", metavar="KEY=VALUE",
+        help="Tune only the cells with this case, axis or parameter value; repeatable "
+             "(one key twice: either value).")] = [],
     where: Annotated[list[str], typer.Option(
-        help="Only the runs with this axis value, key=value (repeatable; the same key "
-             "twice: either value).")] = [],
-    out: Annotated[Path, typer.Option(help="Results directory.")] = Path("results"),
-    jobs: Annotated[int, typer.Option(help="Parallel workers.")] = 2,
-    backend: Annotated[str, typer.Option(help="loky, threading, sequential or dask.")] = "loky",
-    scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address.")] = None,
+        "--where", metavar="KEY=VALUE", hidden=True,
+        help="Deprecated: the former name of --only.")] = [],
+    out: Annotated[Path, typer.Option(metavar="DIR", help="Results directory.")] = Path("results"),
+    jobs: Annotated[int, typer.Option(
+        metavar="N", help="Parallel workers, as joblib's n_jobs: -1 all cores, -2 all but one.")] = 2,
+    backend: Annotated[Backend, typer.Option(
+        help="How a round's evaluations are spread; auto runs a small round in this "
+             "process.")] = "auto",
+    scheduler: Annotated[Optional[str], typer.Option(
+        metavar="TCP://HOST:PORT", help="Dask scheduler address; without it --backend dask "
+                                        "starts a local cluster.")] = None,
     force: Annotated[bool, typer.Option(help="Rerun evaluations already done.")] = False,
-    format: Annotated[str, typer.Option("--format", help="text, markdown or csv.")] = "text",
-    quiet: Annotated[bool, typer.Option(help="No progress display.")] = False,
+    replace: Annotated[bool, typer.Option(
+        "--replace", help="Replace a tuned.parquet of another search in OUT/<name> (without "
+                          "it, such a file is refused; one of the same search is merged "
+                          "by cell).")] = False,
+    format: Annotated[ReportFormat, typer.Option("--format", help="Output format.")] = "text",
+    width: Annotated[Optional[int], typer.Option(
+        metavar="COLUMNS", help="Text: the width to fit (default: the terminal's, $COLUMNS, else 100); "
+             "0 for no limit.")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress.")] = False,
+    verbose: Annotated[bool, typer.Option(
+        "--verbose", "-v", help="A line per finished evaluation with its labels and "
+                                "metrics.")] = False,
 ) -> None:
     """Tune one parameter for every cell of CONFIG; writes OUT/<name>/tuned.parquet.
 
     A coarse grid, then a bounded scalar refinement (or, with --objective stable, a
     bisection on the stability boundary). Evaluations are kept under OUT/<name>/runs/, so
-    a rerun resumes. Example: fcomp tune configs/table2.toml --param predictor.N --bounds
-    0.1 1000 --log --objective settling_time --where case=pade1
-    """
-    from fcomp import config as cfg
-    from fcomp.errors import ParameterError
-    from fcomp.overrides import parse_value
-    from fcomp.tune import TuneSpec, select, tune as run_tune
-    from fcomp.tune_report import FORMATS as TUNE_FORMATS, render_tuned
+    a rerun resumes; a second tuning of the same search adds its cells to tuned.parquet.
+    Progress goes to stderr (a bar on a terminal, a line every few seconds otherwise).
 
-    if format not in TUNE_FORMATS:
-        _fail(f"--format: unknown format {format!r}; allowed: {', '.join(TUNE_FORMATS)}")
+    Example: fcomp tune table2 --param predictor.N --bounds 0.1 1000 --log --objective
+    settling_time --only case=pade1 --out tmp
+    """
+    import shutil
+
+    from fcomp import config as cfg
+    from fcomp.console import TuneProgress
+    from fcomp.errors import ParameterError
+    from fcomp.overrides import parse_only
+    from fcomp.selection import select
+    from fcomp.tune import TuneSpec, tune as run_tune
+    from fcomp.tune_report import TUNED_FILE, render_tuned
+
+    if quiet and verbose:
+        _fail("--quiet and --verbose: choose one")
+    if where:
+        typer.echo("fcomp: --where is deprecated; use --only (it takes the same KEY=VALUE)",
+                   err=True)
+    if width is None:
+        width = shutil.get_terminal_size((100, 24)).columns
     try:
-        chosen: dict[str, list] = {}
-        for item in where:
-            if "=" not in item:
-                raise ParameterError(f"--where {item!r}: expected key=value")
-            key, value = (part.strip() for part in item.split("=", 1))
-            parsed = parse_value(value)
-            chosen.setdefault(key, []).extend(parsed if isinstance(parsed, list) else [parsed])
-        exp = select(cfg.load(config), chosen)
+        exp = select(cfg.load(config), parse_only([*only, *where]))
         spec = TuneSpec(param, bounds[0], bounds[1], log=log, objective=objective, grid=grid,
                         xtol=xtol)
-
-        def progress(round_: int, done: int, total: int) -> None:
-            if not quiet and sys.stderr.isatty():
-                typer.echo(f"\rround {round_}: {done}/{total} evaluations", err=True, nl=False)
-
+        mode = "off" if quiet else "bar" if sys.stderr.isatty() else "plain"
         with _interrupts("interrupted; finished evaluations are kept, rerun the same command "
-                         "to resume"), _one_line_warnings():
+                         "to resume"), _one_line_warnings(), \
+                TuneProgress(exp, mode, verbose) as shown:
             summary = run_tune(exp, spec, out, jobs=jobs, backend=backend,
-                               scheduler=scheduler, force=force, progress=progress)
+                               scheduler=scheduler, force=force, progress=shown.step,
+                               notify=shown.notify, other="replace" if replace else "refuse")
     except ParameterError as exc:
         _fail(str(exc))
-    if not quiet and sys.stderr.isatty():
-        typer.echo("", err=True)
-    typer.echo(render_tuned(summary.table, summary.meta, format))
+    typer.echo(render_tuned(summary.table, summary.meta, format, width or None), nl=False)
+    more = (f" ({summary.cells_in_file} cells in the file with those of a former tuning)"
+            if summary.cells_in_file > len(summary.table) else "")
     typer.echo(f"{len(summary.table)} cells: {summary.evaluations} evaluations "
                f"({summary.ran} simulated) in {summary.rounds} rounds, "
-               f"{summary.wall_time:.1f} s -> {summary.out / 'tuned.parquet'}",
-               err=format == "csv")
+               f"{summary.wall_time:.1f} s -> {summary.out / TUNED_FILE}{more}",
+               err=format in ("csv", "latex"))
 
 
 @app.command()
 def report(
     results: Annotated[Path, typer.Argument(
-        metavar="RESULTS", help="A results directory (or one sweep's).")],
+        metavar="RESULTS", help="A results directory (or one sweep's), or a tuning result: "
+                                "any file fcomp tune wrote, or a directory of them.")],
     format: Annotated[ReportFormat, typer.Option("--format", help="Output format.")] = "text",
     width: Annotated[Optional[int], typer.Option(
         help="Text: the width to fit (default: the terminal's, $COLUMNS, else 100); "
              "0 for no limit.")] = None,
 ) -> None:
-    """Print every result under RESULTS in the paper's layout, beside the paper's values.
+    """Print every result under RESULTS in the paper's layout, beside the paper's values,
+    then every tuning result there.
 
     Example: fcomp report results --format markdown
     """
@@ -310,8 +339,11 @@ def report(
 
     from fcomp.tune_report import find_tuned
 
+    if results.is_file() and not find_tuned(results):
+        _fail(f"{results}: not a tuning result (fcomp tune); for a sweep's tables give its "
+              f"directory ({results.parent})")
     if not find_results(results) and not find_tuned(results):
-        _fail(f"{results}: no metrics.parquet or tuned.parquet found "
+        _fail(f"{results}: no metrics.parquet or tuning result found "
               "(run fcomp sweep or fcomp tune first)")
     if width is None:
         width = shutil.get_terminal_size((100, 24)).columns
@@ -424,12 +456,14 @@ def plot_cmd(
     source: Annotated[str, typer.Argument(
         metavar="CONFIG|RESULTS",
         help="A plot config (a file or a shipped name, fig6 ... fig9), a sweep's results "
-             "directory RESULTS/NAME to draw its metrics, or a tuning result (tuned.parquet "
-             "or its directory) to draw the objective against the tuned parameter.",
+             "directory RESULTS/NAME to draw its metrics, or a tuning result (any file fcomp "
+             "tune wrote, such as tuned.parquet, or its directory) to draw the objective "
+             "against the tuned parameter.",
         show_default=False)],
     out: Annotated[Optional[Path], typer.Option(
         help="Figure file (.png, .pdf or .svg); default results/<name>.png for a config, "
-             "RESULTS/NAME/<metric>-<x>.png for results.")] = None,
+             "RESULTS/NAME/<metric>-<x>.png for results, NAME.png beside a tuning result "
+             "NAME.parquet.")] = None,
     metric: Annotated[Optional[Metric], typer.Option(help="Results: the metric to draw.")] = None,
     x: Annotated[Optional[str], typer.Option(
         "--x", help="Results: the parameter (or case) on the x axis.")] = None,
@@ -446,16 +480,24 @@ def plot_cmd(
     Example: fcomp plot results/table2 --metric settling_time --x measurement.delay --hue case
     """
     from fcomp.errors import ParameterError
-    from fcomp.tune_report import TUNED_FILE
+    from fcomp.tune_report import TUNED_FILE, find_tuned, is_tuning
 
     target = Path(source)
-    if target.name == TUNED_FILE or ((target / TUNED_FILE).is_file()
-                                     and not (target / "metrics.parquet").is_file()):
+    tunings = ([target] if is_tuning(target) else [] if target.is_file()
+               or not target.is_dir() or (target / "metrics.parquet").is_file()
+               else find_tuned(target))
+    if len(tunings) > 1:
+        names = ", ".join(p.name if p.parent == target else str(p.relative_to(target))
+                          for p in tunings)
+        _fail(f"{source}: holds {len(tunings)} tuning results; name one: {names}")
+    if tunings:
         from fcomp.tune_plot import tuning_figure
 
+        tuned = tunings[0]
         try:
-            default = (target.parent if target.suffix == ".parquet" else target) / "tuned.png"
-            path = tuning_figure(target, out or default)
+            default = (tuned.parent / "tuned.png" if tuned.name == TUNED_FILE
+                       else tuned.with_suffix(".png"))
+            path = tuning_figure(tuned, out or default)
         except ParameterError as exc:
             _fail(str(exc))
         except (OSError, ValueError) as exc:

@@ -186,6 +186,53 @@ class SweepProgress:
                 f"{_duration(elapsed)} elapsed, {tail}")
 
 
+class TuneProgress(SweepProgress):
+    """The progress of fcomp.tune.tune, drawn as a sweep's is (a bar on a terminal, a line
+    every PLAIN_EVERY_S otherwise, a line per evaluation with ``verbose``), a round at a
+    time: each round's evaluations are a batch of their own, and its estimate is of the
+    round's time left."""
+
+    def __init__(self, exp: Experiment, mode: str = "plain", verbose: bool = False,
+                 stream: TextIO | None = None, every: float = PLAIN_EVERY_S):
+        super().__init__(exp, mode, verbose, stream, every)
+        self.round = 0
+        self.round_start = self.start
+        self.round_compile = 0.0  # compile seconds before this round
+
+    def __enter__(self) -> "TuneProgress":
+        super().__enter__()
+        if self._bar is not None:
+            self._bar.update(self._task, description="tune")
+        return self
+
+    def step(self, round_: int, done: int, total: int, row: dict[str, Any] | None,
+             labels: dict[str, Any]) -> None:
+        """fcomp.tune.tune's progress callback."""
+        if round_ != self.round:
+            self.round, self.round_start = round_, time.monotonic()
+            self.round_compile = self.compile_s
+            self.last = -math.inf
+            if self._bar is not None:
+                self._bar.reset(self._task, total=total, completed=0,
+                                description=f"tune round {round_}", failed="")
+        if row is not None:
+            self.labels[row.get("run_hash")] = labels
+        self.update(done, total, row)
+
+    def plain_line(self, done: int, total: int, elapsed: float) -> str:
+        """'tune round 2: 5/24 evaluations done, 0 failed, 30s elapsed, about 1m left
+        in this round'."""
+        now = time.monotonic()
+        compiling = now - self.compiling_since if self.compiling_since is not None else 0.0
+        working = max(now - self.round_start - (self.compile_s - self.round_compile)
+                      - compiling, 0.0)
+        left = working / done * (total - done) if done else math.inf
+        tail = "compiling the kernel" if self.compiling_since is not None else \
+            f"about {_duration(left)} left in this round"
+        return (f"tune round {self.round}: {done}/{total} evaluations done, {self.failed} "
+                f"failed, {_duration(elapsed)} elapsed, {tail}")
+
+
 def dry_run(exp: Experiment, states: dict[str, str], where: str, selected_from: int) -> str:
     """The listing of ``fcomp sweep --dry-run``: a header, then one line per run with its
     state (to run, to re-measure, done), its labels and the parameters that vary between

@@ -443,14 +443,14 @@ def report(root: Path, fmt: str = "text", width: int | None = None) -> str:
                 frames.append(table.assign(result=meta.name))
             else:
                 title = f"{meta.name}: median [5 %, 95 %] over the samples"
-                parts.append(robust.render(table, layout, fmt, title))
+                parts.append(robust.render(table, layout, fmt, title, width))
             continue
         long = result_cells(df, layout, meta.paper_table)
         if fmt == "csv":
             frames.append(long.assign(result=meta.name, axis=layout.columns))
             continue
         parts.append(render(long, layout, fmt, _title(meta, long), width, meta.paper_table))
-    tuned = [tuned_report(path, fmt) for path in find_tuned(root)]  # fcomp.tune results
+    tuned = [tuned_report(path, fmt, width) for path in find_tuned(root)]  # fcomp.tune results
     if fmt == "csv":
         if not frames:
             return "\n".join(tuned)

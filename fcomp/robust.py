@@ -20,14 +20,17 @@ Formatting only hooks into fcomp.report; the numbers come from the merged metric
 from __future__ import annotations
 
 import math
-from io import StringIO
-
 import numpy as np
 import pandas as pd
 
 from fcomp.table import CASE, SAMPLE, TableLayout, axis_label, cell_key, row_label
+from fcomp.textgrid import fit, narrow, one_line
 
 QUANTILES = {"q05": 0.05, "median": 0.5, "q95": 0.95}
+#: Below this many runs a cell's 5 % and 95 % order statistics are its smallest and largest
+#: run (inverted_cdf: the ceil(q n)-th smallest), so the report says so (FEW_MARK).
+FEW_RUNS = 20
+FEW_MARK = "°"
 #: Metrics whose missing value means "longer than the horizon".
 TIMES = ("rise_time", "settling_time")
 
@@ -80,37 +83,38 @@ def _fmt(v: float) -> str:
     return "—" if math.isnan(v) else ("inf" if math.isinf(v) else f"{v:.3f}")
 
 
-def render(table: pd.DataFrame, layout: TableLayout, fmt: str, title: str) -> str:
-    """The summary in text, markdown or csv: a line per cell, each metric as
-    ``median [5 %, 95 %]``."""
+def render(table: pd.DataFrame, layout: TableLayout, fmt: str, title: str,
+           width: int | None = None) -> str:
+    """The summary in text (no wider than ``width``; None: no limit), markdown or csv: a
+    line per cell, each metric as ``median [5 %, 95 %]``. A cell of fewer than FEW_RUNS
+    runs is marked (FEW_MARK), with a note that its 5 % and 95 % quantiles are its
+    smallest and largest value."""
     if fmt == "csv":
         return table.to_csv(index=False)
-    header = ["Row", axis_label(layout.columns), "runs", "diverged", "not settled"]
-    header += [f"{m} median [5 %, 95 %]" for m in layout.metrics]
+    header = ["Row", narrow(axis_label(layout.columns)), "runs", "diverged", "not\nsettled"]
+    header += [f"{m}\nmedian [5 %, 95 %]" for m in layout.metrics]
     rows = []
     for _, rec in table.iterrows():
         column = rec["column"]
+        few = FEW_MARK if rec["runs"] < FEW_RUNS else ""
         line = [rec["row"], f"{column:g}" if isinstance(column, float) else str(column),
-                str(int(rec["runs"])), f"{rec['diverged']:.0%}", f"{rec['unsettled']:.0%}"]
+                f"{int(rec['runs'])}{few}", f"{rec['diverged']:.0%}", f"{rec['unsettled']:.0%}"]
         line += [f"{_fmt(rec[f'{m}:median'])} [{_fmt(rec[f'{m}:q05'])}, {_fmt(rec[f'{m}:q95'])}]"
                  for m in layout.metrics]
         rows.append(line)
+    notes = []
+    few = int((table["runs"] < FEW_RUNS).sum()) if len(table) else 0
+    if few:
+        notes.append(f"{FEW_MARK} fewer than {FEW_RUNS} runs ({few} of {len(table)} cells): "
+                     "the 5 % and 95 % quantiles are then the smallest and largest run, not "
+                     "estimates of those quantiles; more samples give them")
     if fmt == "markdown":
-        lines = [f"### {title}", "", "| " + " | ".join(header) + " |",
-                 "|" + "---|" * len(header)]
-        return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows]) + "\n"
-    from rich.console import Console
-    from rich.table import Table
-
-    t = Table(title=title, box=None, padding=(0, 1))
-    for h in header:
-        t.add_column(h, justify="left" if h == "Row" else "right", no_wrap=True)
-    for r in rows:
-        t.add_row(*r)
-    width = sum(max(len(h), *(len(r[i]) for r in rows)) + 2 for i, h in enumerate(header))
-    console = Console(width=max(80, width + 4), record=True, file=StringIO())
-    console.print(t)
-    return console.export_text()
+        flat = [one_line(h) for h in header]
+        lines = [f"### {title}", "", "| " + " | ".join(flat) + " |",
+                 "|" + "---|" * len(flat)]
+        body = lines + ["| " + " | ".join(r) + " |" for r in rows]
+        return "\n".join(body + ([""] + notes if notes else [])) + "\n"
+    return fit(title, header, rows, width, keep=2, notes=tuple(notes))
 
 
-__all__ = ["QUANTILES", "TIMES", "is_sampled", "quantiles", "summary", "render"]
+__all__ = ["FEW_RUNS", "QUANTILES", "TIMES", "is_sampled", "quantiles", "summary", "render"]

@@ -29,6 +29,7 @@ deterministic, so the batching and the number of workers change nothing.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 import typing
@@ -45,6 +46,7 @@ from fcomp.config import Experiment, Run
 from fcomp.errors import ParameterError, nearest
 from fcomp.params import (METRICS_SECTION, SimParams, field_names, flatten, make_params,
                           metrics_hash, run_hash)
+from fcomp.provenance import provenance
 from fcomp.registry import METRIC_NAMES
 from fcomp.table import CASE
 from fcomp.tune_report import STABLE, TUNED_FILE, read_tuned
@@ -230,6 +232,7 @@ class TuneSummary:
     rounds: int
     wall_time: float
     meta: dict[str, Any]  # the spec and the config, as stored with the table
+    cells_in_file: int = 0  # the cells of tuned.parquet: these and those of a former tuning
 
 
 def tune(
@@ -240,14 +243,31 @@ def tune(
     backend: str = "loky",
     scheduler: str | None = None,
     force: bool = False,
-    progress: Callable[[int, int, int], None] | None = None,
+    progress: Callable[[int, int, int, dict | None, dict], None] | None = None,
+    other: str = "replace",
+    notify: Callable[[str], None] | None = None,
 ) -> TuneSummary:
-    """Tune ``spec.param`` for every run of ``exp``; writes ``out/<name>/tuned.parquet``.
+    """Tune ``spec.param`` for every run of ``exp``; writes ``out/<name>/tuned.parquet``
+    with the provenance of fcomp.provenance.
 
-    ``progress(round, done, total)`` is called as evaluations of a round finish."""
+    A tuned.parquet already there from the same search (the same spec and config) is
+    merged by cell: the cells tuned now replace theirs, the others are kept (so tunings of
+    parts of a config, with ``--only``, add up). One from another search is replaced when
+    ``other`` is "replace" (the default, for scripts that copy each result away), or
+    refused with a ParameterError naming it when "refuse" (``fcomp tune`` without
+    ``--replace``), before anything runs.
+
+    ``progress(round, done, total, row, labels)`` is called as evaluations of a round
+    finish (``row`` None at the start of a round), ``notify`` with the runner's messages
+    (a kernel compiling)."""
     start = time.perf_counter()
     check_spec(spec)
+    if other not in ("replace", "refuse"):
+        raise ValueError(f"other: 'replace' or 'refuse', not {other!r}")
     target = runner.checked_target(out, exp.name, jobs, backend)
+    meta = {"tune": asdict(spec), "name": exp.name, "config": exp.source,
+            "paper_table": exp.spec.paper_table, "layout": exp.spec.table.model_dump()}
+    previous = _previous(target / TUNED_FILE, meta, other)
     cells = list(exp.runs)
     memo: list[dict[float, float]] = [{} for _ in cells]
     own_objective: dict[int, float] = {}
@@ -269,9 +289,12 @@ def tune(
             break
         rounds += 1
 
-        def tick(done: int, total: int, row: dict, _round: int = rounds) -> None:
+        labels = {h: r.labels for h, r in batch.items()}
+
+        def tick(done: int, total: int, row: dict | None, _round: int = rounds) -> None:
             if progress is not None:
-                progress(_round, done, total)
+                progress(_round, done, total, row,
+                         labels.get(row.get("run_hash"), {}) if row else {})
 
         # evaluations on disk under the same conventions are read, not planned again: the
         # runner's planning reads the state of every stored run, once per round
@@ -282,7 +305,8 @@ def tune(
         missing = [r for h, r in batch.items() if h not in rows]
         if missing:
             ran += runner.execute(missing, target, jobs=jobs, backend=backend, force=force,
-                                  scheduler=scheduler, progress=tick, responses=False).ran
+                                  scheduler=scheduler, progress=tick, notify=notify,
+                                  responses=False).ran
         for run in missing:
             row = store.read_run(target, run.run_hash)
             if row is None:
@@ -294,11 +318,34 @@ def tune(
             for i, cell in enumerate(cells):
                 own_objective[i] = objective_of(rows[cell.run_hash], spec)
     table = _tuned_rows(exp, spec, cells, results, memo, own_objective)
-    meta = {"tune": asdict(spec), "name": exp.name, "config": exp.source,
-            "paper_table": exp.spec.paper_table, "layout": exp.spec.table.model_dump()}
-    store.write_table(target / TUNED_FILE, table, meta)
+    merged = table
+    if previous is not None:  # the same search: its other cells are kept, in their order
+        kept = previous[~previous["run_hash"].isin(table["run_hash"])]
+        merged = pd.concat([kept, table], ignore_index=True)
+    store.write_table(target / TUNED_FILE, merged, {**meta, "provenance": provenance()})
     n_eval = sum(len(m) for m in memo)
-    return TuneSummary(target, table, n_eval, ran, rounds, time.perf_counter() - start, meta)
+    return TuneSummary(target, table, n_eval, ran, rounds, time.perf_counter() - start, meta,
+                       len(merged))
+
+
+def _previous(path: Path, meta: dict[str, Any], other: str) -> pd.DataFrame | None:
+    """The cells of a tuned.parquet of the same search at ``path`` (None when there is
+    none, or one of another search that ``other`` = "replace" lets go)."""
+    if not path.is_file():
+        return None
+    df, old = store.read_table(path)
+    if all(old.get(k) == json.loads(json.dumps(v)) for k, v in meta.items()):
+        return df
+    if other == "refuse":
+        spec = old.get("tune", {})
+        what = (f"a tuning of {spec.get('param')} for {spec.get('objective')} in "
+                f"[{spec.get('lo'):g}, {spec.get('hi'):g}]" if "lo" in spec
+                else "another result")
+        if spec and old.get("config") != meta["config"]:
+            what += " of another config"
+        raise ParameterError(f"{path}: holds {what}; --replace replaces it, or give "
+                             "another --out")
+    return None
 
 
 def _tuned_rows(exp: Experiment, spec: TuneSpec, cells: list[Run], results, memo,

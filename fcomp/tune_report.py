@@ -2,6 +2,11 @@
 config's value and its objective beside the tuned value and its objective, and for the
 paper's tables the N of the paper's footnotes.
 
+A tuning result is any Parquet file fcomp tune wrote, whatever its name (the
+tuned.parquet of a results directory, or the copies under results/studies/tune/): its
+metadata holds the search. A tuned value at a bound of the search is marked (≥, ≤), since
+the optimum or the margin may lie beyond it. Text fits a width (fcomp.textgrid).
+
 Formatting only; fcomp.report includes these reports after the tables of a results
 directory, and ``fcomp tune`` prints its own at the end.
 """
@@ -18,14 +23,28 @@ from fcomp.paper import published
 from fcomp.table import CASE, NO_OBSERVER_CASES, TableLayout, axis_label, row_label
 from fcomp import store
 from fcomp.errors import ParameterError
+from fcomp.textgrid import fit, narrow, one_line
 
 #: The objective that asks for the stability margin (fcomp.tune), and the file of a result.
 STABLE = "stable"
 TUNED_FILE = "tuned.parquet"
 
 
+def is_tuning(path: str | Path) -> bool:
+    """Whether ``path`` is a file fcomp tune wrote (a Parquet table with tuning metadata),
+    whatever its name."""
+    path = Path(path)
+    if not path.is_file() or path.suffix != ".parquet":
+        return False
+    try:
+        return "tune" in store.read_table(path)[1]
+    except ParameterError:
+        return False
+
+
 def read_tuned(path: str | Path) -> tuple[pd.DataFrame, dict[str, Any]]:
-    """A tuned.parquet (or the results directory holding one) and its metadata."""
+    """A tuning result (any file fcomp tune wrote, or the directory holding a
+    tuned.parquet) and its metadata."""
     path = Path(path)
     if path.is_dir():
         path = path / TUNED_FILE
@@ -37,16 +56,22 @@ def read_tuned(path: str | Path) -> tuple[pd.DataFrame, dict[str, Any]]:
     return df, meta
 
 
+FORMATS = ("text", "markdown", "csv", "latex")
 
-FORMATS = ("text", "markdown", "csv")
+#: Files of a results directory that are never tuning results (fcomp.runner writes them).
+_SWEEP_FILES = ("metrics.parquet", "table.parquet")
 
 
 def find_tuned(root: str | Path) -> list[Path]:
-    """Every tuned.parquet at or one level below ``root``."""
+    """Every tuning result at ``root``: the file itself, or in the directory each
+    ``*.parquet`` fcomp tune wrote (the tuned.parquet of ``fcomp tune``, or a copy under
+    another name, as results/studies/tune/ holds) and each ``*/tuned.parquet``."""
     root = Path(root)
-    if (root / TUNED_FILE).is_file():
-        return [root / TUNED_FILE]
-    return sorted(root.glob(f"*/{TUNED_FILE}"))
+    if root.is_file():
+        return [root] if is_tuning(root) else []
+    here = [p for p in sorted(root.glob("*.parquet"))
+            if p.name not in _SWEEP_FILES and is_tuning(p)]
+    return here + [p for p in sorted(root.glob(f"*/{TUNED_FILE}")) if p not in here]
 
 
 def paper_n(paper_table: int | None, case: Any, k: Any, delay: Any) -> float:
@@ -62,9 +87,26 @@ def paper_n(paper_table: int | None, case: Any, k: Any, delay: Any) -> float:
     return float(hit["N"].iloc[0]) if len(hit) else math.nan
 
 
+def at_bound(value: float, spec: dict[str, Any]) -> str:
+    """"low" or "high" when a tuned value lies at a bound of the search (within the
+    search's tolerance in its search variable, fcomp.tune.TuneSpec): the optimum, or the
+    margin, may then lie beyond it; "" otherwise."""
+    if value is None or not math.isfinite(value) or (spec["log"] and value <= 0):
+        return ""
+    u = (lambda x: math.log10(x)) if spec["log"] else float
+    lo, hi = u(spec["lo"]), u(spec["hi"])
+    tol = spec.get("xtol") or 1e-3 * (hi - lo)
+    return "low" if u(value) - lo <= tol else "high" if hi - u(value) <= tol else ""
+
+
+#: How a value at a bound of the search is printed, and what the mark means.
+BOUND_MARK = {"low": "≤", "high": "≥"}
+
+
 def tuned_cells(df: pd.DataFrame, meta: dict[str, Any]) -> pd.DataFrame:
     """One row per cell: its table row label and column value, the paper's N (when the
-    tuned parameter is predictor.N of a paper table), and the tuning's numbers."""
+    tuned parameter is predictor.N of a paper table), the tuning's numbers, and ``bound``
+    (:func:`at_bound` of the tuned value)."""
     layout = TableLayout(**meta.get("layout", {}))
     spec = meta["tune"]
     out = []
@@ -77,7 +119,7 @@ def tuned_cells(df: pd.DataFrame, meta: dict[str, Any]) -> pd.DataFrame:
         out.append({"row": row_label(key, layout), "column": rec.get(layout.columns),
                     "paper": paper, **{c: rec[c] for c in (
                         "config_value", "config_objective", "value", "objective", "upper",
-                        "evaluations")}})
+                        "evaluations")}, "bound": at_bound(rec["value"], spec)})
     return pd.DataFrame(out)
 
 
@@ -89,74 +131,112 @@ def _num(v: float, fmt: str = ".3g") -> str:
     return format(v, fmt)
 
 
-def render_tuned(df: pd.DataFrame, meta: dict[str, Any], fmt: str = "text") -> str:
-    """The report of one tuning result in text, markdown or csv."""
+def _short(param: str) -> str:
+    """The parameter's name within its section (predictor.N -> N), for narrow headers."""
+    return param.rsplit(".", 1)[-1]
+
+
+def _table(df: pd.DataFrame, meta: dict[str, Any]) -> tuple[list[str], list[list[str]],
+                                                             list[str]]:
+    """The header (two-line heads), the rows and the notes of a tuning report."""
     spec = meta["tune"]
     layout = TableLayout(**meta.get("layout", {}))
     cells = tuned_cells(df, meta)
-    if fmt == "csv":
-        return cells.assign(result=meta.get("name"), param=spec["param"],
-                            objective_name=spec["objective"]).to_csv(index=False)
-    p = spec["param"]
-    col = axis_label(layout.columns)
-    stable = spec["objective"] == STABLE
-    header = ["Row", col]
+    p, obj = _short(spec["param"]), spec["objective"]
+    stable = obj == STABLE
+    header = ["Row", narrow(axis_label(layout.columns))]
     show_paper = cells["paper"].notna().any()
     if show_paper:
-        header.append(f"paper {p}")
+        header.append(f"paper\n{p}")
     if stable:
-        header += [f"config {p}", "stable there", "stable up to", "unstable from", "evals"]
+        header += [f"config\n{p}", "stable\nthere", "stable\nup to", "unstable\nfrom",
+                   "evals"]
     else:
-        header += [f"config {p}", f"{spec['objective']} there", f"tuned {p}",
-                   f"{spec['objective']} there", "evals"]
+        header += [f"config\n{p}", f"{obj}\nat config", f"tuned\n{p}", f"{obj}\ntuned",
+                   "evals"]
     rows = []
     for rec in cells.itertuples():
         line = [rec.row, _num(rec.column, "g")]
         if show_paper:
             line.append(_num(rec.paper))
         line.append(_num(rec.config_value))
+        tuned = BOUND_MARK.get(rec.bound, "") + _num(rec.value)
         if stable:
-            line += ["yes" if rec.config_objective > 0.5 else "no", _num(rec.value),
-                     _num(rec.upper)]
+            line += ["yes" if rec.config_objective > 0.5 else "no", tuned, _num(rec.upper)]
         else:
-            line += [_num(rec.config_objective, ".3f"), _num(rec.value),
-                     _num(rec.objective, ".3f")]
+            line += [_num(rec.config_objective, ".3f"), tuned, _num(rec.objective, ".3f")]
         line.append(str(int(rec.evaluations)))
         rows.append(line)
+    notes = []
+    if any(c.endswith("—") for r in rows for c in r[2:]):
+        notes.append("— no value: " + ("no value of the search is stable, or no paper "
+                                       "value" if stable else "every evaluation diverged or "
+                                       "lacks the metric, or no paper value"))
+    if any(c.endswith("inf") for r in rows for c in r):
+        notes.append("inf: the run diverged or lacks the metric (did not settle)")
+    at = int((cells["bound"] != "").sum())
+    if at:
+        what = "the margin" if stable else "the optimum"
+        notes.append(f"≥, ≤: tuned to the search's upper or lower bound ({at} of "
+                     f"{len(cells)} cells); {what} may lie beyond it (widen --bounds)")
+    return header, rows, notes
+
+
+def _title(meta: dict[str, Any]) -> str:
+    spec = meta["tune"]
+    p = spec["param"]
     scale = "log10" if spec["log"] else "linear"
-    what = ("largest stable value (ended ok and settled)" if stable
+    what = ("largest stable value (ended ok and settled)" if spec["objective"] == STABLE
             else f"minimum of {spec['objective']}")
-    title = (f"{meta.get('name')}: {p} in [{spec['lo']:g}, {spec['hi']:g}] ({scale}), {what}; "
-             f"grid {spec['grid']}")
+    return (f"{meta.get('name')}: {p} tuned in [{spec['lo']:g}, {spec['hi']:g}] ({scale}), "
+            f"{what}; grid {spec['grid']}")
+
+
+def render_tuned(df: pd.DataFrame, meta: dict[str, Any], fmt: str = "text",
+                 width: int | None = None) -> str:
+    """The report of one tuning result in text (no wider than ``width``; None: no
+    limit), markdown, latex or csv."""
+    spec = meta["tune"]
+    if fmt == "csv":
+        return tuned_cells(df, meta).assign(
+            result=meta.get("name"), param=spec["param"],
+            objective_name=spec["objective"]).to_csv(index=False)
+    header, rows, notes = _table(df, meta)
+    title = _title(meta)
     if fmt == "markdown":
-        lines = [f"### {title}", "", "| " + " | ".join(header) + " |",
-                 "|" + "---|" * len(header)]
+        flat = [one_line(h) for h in header]
+        lines = [f"### {title}", "", "| " + " | ".join(flat) + " |", "|" + "---|" * len(flat)]
         lines += ["| " + " | ".join(r) + " |" for r in rows]
-        return "\n".join(lines) + "\n"
-    return _text(title, header, rows)
+        return "\n".join(lines + [""] + notes) + "\n"
+    if fmt == "latex":
+        return _latex(title, header, rows, notes)
+    return fit(title, header, rows, width, keep=2, notes=tuple(notes))
 
 
-def _text(title: str, header: list[str], rows: list[list[str]]) -> str:
-    from io import StringIO
+def _latex(title: str, header: list[str], rows: list[list[str]], notes: list[str]) -> str:
+    """One booktabs table, the notes in its caption."""
+    from fcomp.report import _tex_escape
 
-    from rich.console import Console
-    from rich.table import Table
+    def tex(text: str) -> str:
+        text = _tex_escape(text).replace("—", "--").replace("≥", "$\\geq$")
+        return text.replace("≤", "$\\leq$")
 
-    table = Table(title=title, box=None, padding=(0, 1))
-    for h in header:
-        table.add_column(h, justify="left" if h == "Row" else "right", no_wrap=True)
-    for r in rows:
-        table.add_row(*r)
-    width = sum(max(len(h), *(len(r[i]) for r in rows)) + 2 for i, h in enumerate(header))
-    console = Console(width=max(80, width + 4), record=True, file=StringIO())
-    console.print(table)
-    return console.export_text()
+    head = [tex(one_line(h)) for h in header]
+    lines = ["\\begin{table}", "\\centering",
+             f"\\caption{{{tex(title + '. ' + '; '.join(notes))}}}",
+             "\\begin{tabular}{l" + "r" * (len(header) - 1) + "}", "\\toprule",
+             " & ".join(head) + " \\\\", "\\midrule"]
+    lines += [" & ".join(tex(c) for c in r) + " \\\\" for r in rows]
+    lines += ["\\bottomrule", "\\end{tabular}", "\\end{table}"]
+    return "\n".join(lines) + "\n"
 
 
-def tuned_report(path: str | Path, fmt: str = "text") -> str:
-    """The report of the tuning result at ``path`` (a tuned.parquet or its directory)."""
+def tuned_report(path: str | Path, fmt: str = "text", width: int | None = None) -> str:
+    """The report of the tuning result at ``path`` (a file fcomp tune wrote, or the
+    directory of a tuned.parquet)."""
     df, meta = read_tuned(path)
-    return render_tuned(df, meta, fmt)
+    return render_tuned(df, meta, fmt, width)
 
 
-__all__ = ["find_tuned", "paper_n", "tuned_cells", "render_tuned", "tuned_report", "FORMATS"]
+__all__ = ["find_tuned", "is_tuning", "at_bound", "paper_n", "tuned_cells", "render_tuned",
+           "tuned_report", "FORMATS"]

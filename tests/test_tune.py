@@ -215,24 +215,79 @@ def test_cli_tune_report_and_plot(small_config, tmp_path):
     runner = CliRunner()
     res = runner.invoke(app, ["tune", "--help"])
     assert res.exit_code == 0 and "Example" in res.output
+    for metavar in ("--param KEY", "--bounds LOW HIGH", "--only KEY=VALUE", "-q, --quiet",
+                    "-v, --verbose"):
+        assert metavar in res.output
+    assert "list[str]" not in res.output and "--where" not in res.output
     out = tmp_path / "res"
     args = ["tune", str(small_config), "--param", "predictor.N", "--bounds", "1", "100",
-            "--log", "--grid", "3", "--xtol", "0.5", "--where", "case=pade1",
-            "--where", "observer.k=5", "--out", str(out), "--quiet", "--format", "markdown"]
+            "--log", "--grid", "3", "--xtol", "0.5", "--only", "case=pade1",
+            "--only", "observer.k=5", "--out", str(out), "--quiet", "--format", "markdown"]
     res = runner.invoke(app, args)
     assert res.exit_code == 0, res.output
     # the paper prints N = 100 in that cell; the fixture overrides it with N = 1
     assert "| 1st order Pade inverse, k=5 | 0.2 | 100 | 1 |" in res.output
-    assert (out / "small" / "tuned.parquet").is_file()
+    # T_d = 0.1: the lowest grid point, N = 1, settles soonest: tuned to the lower bound
+    assert "| 1st order Pade inverse, k=5 | 0.1 | 100 | 100 | 1.959 | ≤1 |" in res.output
+    assert "lower bound (1 of 2 cells)" in res.output
+    tuned = out / "small" / "tuned.parquet"
+    df, meta = read_tuned(tuned)
+    assert meta["provenance"]["command"].startswith("fcomp tune") or meta["provenance"]["fcomp"]
+    assert {"git_commit", "date", "numba", "host"} <= set(meta["provenance"])
     res = runner.invoke(app, ["report", str(out)])
-    assert res.exit_code == 0 and "tuned predictor.N" in res.output, res.output
+    assert res.exit_code == 0 and "tuned in [1, 100]" in res.output, res.output
     res = runner.invoke(app, ["plot", str(out / "small")])
     assert res.exit_code == 0 and (out / "small" / "tuned.png").is_file()
+    # a tuning result under another name, as results/studies/tune/ holds them
+    copy = tmp_path / "studies" / "a-iae.parquet"
+    copy.parent.mkdir()
+    copy.write_bytes(tuned.read_bytes())
+    res = runner.invoke(app, ["report", str(copy), "--width", "80"])
+    assert res.exit_code == 0 and "k=5" in res.output, res.output
+    assert max(map(len, res.output.splitlines())) <= 80
+    res = runner.invoke(app, ["plot", str(copy)])
+    assert res.exit_code == 0 and copy.with_suffix(".png").is_file(), res.output
+    (copy.parent / "b-stable.parquet").write_bytes(tuned.read_bytes())
+    res = runner.invoke(app, ["plot", str(copy.parent)])
+    assert res.exit_code == 2 and "holds 2 tuning results; name one: a-iae.parquet, " \
+        "b-stable.parquet" in res.output
+    (tmp_path / "x.parquet").write_text("not parquet")
+    res = runner.invoke(app, ["report", str(tmp_path / "x.parquet")])
+    assert res.exit_code == 2 and "x.parquet: not a tuning result" in res.output
     bad = runner.invoke(app, ["tune", str(small_config), "--param", "predictor.M",
                               "--bounds", "1", "2", "--out", str(out)])
     assert bad.exit_code == 2 and "--param" in bad.output and "Traceback" not in bad.output
-    bad = runner.invoke(app, args[:-2] + ["--where", "k=5"])
-    assert bad.exit_code == 2 and "not a sweep axis" in bad.output
+    bad = runner.invoke(app, args[:-2] + ["--only", "k=5"])
+    assert bad.exit_code == 2 and "--only k: unknown key 'k'" in bad.output
+
+
+def test_cli_tune_merges_a_second_tuning_and_refuses_another_search(small_config, tmp_path):
+    runner = CliRunner()
+    out = tmp_path / "res"
+    base = ["tune", str(small_config), "--param", "predictor.N", "--bounds", "1", "100",
+            "--log", "--grid", "3", "--xtol", "0.5", "--out", str(out), "--only", "case=pade1",
+            "--only", "observer.k=5"]
+    res = runner.invoke(app, [*base, "--only", "measurement.delay=0.1"])
+    assert res.exit_code == 0, res.output
+    # not a terminal: a line per round, with the evaluations it runs
+    assert "tune round 1: 0/" in res.output and "evaluations done" in res.output
+    # the deprecated --where still selects, and says so
+    res = runner.invoke(app, [*base, "--where", "measurement.delay=0.2", "-v"])
+    assert res.exit_code == 0, res.output
+    assert "--where is deprecated; use --only" in res.output
+    assert "predictor.N=" in res.output and "] ok:" in res.output  # -v: a line per evaluation
+    assert "(2 cells in the file with those of a former tuning)" in res.output
+    df, _ = read_tuned(out / "small")
+    assert sorted(df["measurement.delay"]) == [0.1, 0.2]
+    other = [*base, "--objective", "iae", "--only", "measurement.delay=0.1", "-q"]
+    res = runner.invoke(app, other)
+    assert res.exit_code == 2 and "holds a tuning of predictor.N for settling_time" in \
+        res.output and "--replace" in res.output
+    assert len(read_tuned(out / "small")[0]) == 2  # untouched
+    res = runner.invoke(app, [*other, "--replace"])
+    assert res.exit_code == 0, res.output
+    df, meta = read_tuned(out / "small")
+    assert meta["tune"]["objective"] == "iae" and len(df) == 1
 
 
 def test_tuning_figure_and_text_report(tmp_path):
@@ -241,7 +296,7 @@ def test_tuning_figure_and_text_report(tmp_path):
     s = tune(exp, TuneSpec("measurement.delay", 0.05, 0.5, objective="stable", grid=4,
                            xtol=0.05), tmp_path, jobs=1)
     text = render_tuned(s.table, s.meta)
-    assert "stable up to" in text and "T_d" in text
+    assert "stable\n" not in text.splitlines()[0] and "up to" in text and "T_d" in text
     png = tuning_figure(s.out, tmp_path / "f.png")
     assert png.stat().st_size > 1000
     with pytest.raises(ParameterError, match="no tuning result"):
