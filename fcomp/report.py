@@ -14,7 +14,9 @@ a column per value of the config's column axis (T_d for the paper's tables).
   paper's value lies in it. Text tables fit a width (the
   terminal's): row names wrap inside their column and, when even that is too wide, the
   columns are split over several tables; a row is never broken across lines.
-- ``latex``: pandas' Styler with booktabs rules and the metrics as grouped column heads.
+- ``latex``: one booktabs table per metric, narrow enough for a page (row names wrapped,
+  our value over the paper's in each cell), captioned from the config's description with
+  the legend of every mark, labelled ``tab:<name>-<metric>``.
 - ``csv``: the long form, one line per cell (result, row, row axes, column, metric, ours,
   paper, diff, status, within, marker, step_diff, conditioned, low, high, in_range, N).
 """
@@ -22,6 +24,7 @@ a column per value of the config's column axis (T_d for the paper's tables).
 from __future__ import annotations
 
 import math
+import re
 import textwrap
 from pathlib import Path
 from typing import Any, Literal
@@ -294,13 +297,14 @@ def _legend(long: pd.DataFrame, marks: dict[float, str]) -> str:
 
 
 def render(long: pd.DataFrame, layout: TableLayout, fmt: str, title: str,
-           width: int | None = None, paper_table: int | None = None) -> str:
+           width: int | None = None, paper_table: int | None = None,
+           meta: "ResultMeta | None" = None) -> str:
     """A result's tables in text (``width``: the terminal's, None for no limit), markdown
     or latex."""
     marks = footnotes(paper_table)
     head = axis_label(layout.columns)
     if fmt == "latex":
-        return _latex(long, layout, title, marks)
+        return _latex(long, layout, title, marks, meta)
     legend = _legend(long, marks)
     out = []
     for metric in layout.metrics:
@@ -367,8 +371,10 @@ class _Null:
 
 
 def _tex_cell(rec: Any, has_paper: bool, marks: dict[float, str]) -> str:
-    """A cell for LaTeX: ours in bold when within tolerance, the paper's value and the
-    difference beside it, the N mark as a superscript."""
+    """A cell for LaTeX: ours in bold when within tolerance, the N and check marks as
+    superscripts, and under it, in parentheses, the paper's value and the difference (a
+    two-line cell, a nested tabular aligned at its top line, so that three columns fit a
+    page)."""
     if rec["status"] != "ok":
         return str(rec["status"])
     mark = _n_mark(rec, marks)
@@ -383,27 +389,57 @@ def _tex_cell(rec: Any, has_paper: bool, marks: dict[float, str]) -> str:
     diff = "" if math.isnan(rec["diff"]) else f" {number(rec['diff'], signed=True)}"
     if _ill(rec):
         diff = " $\\in$" if rec["in_range"] else ""
-    return f"{ours}{tex_mark} ({number(rec['paper'])}{diff})"
+    return (f"\\begin{{tabular}}[t]{{@{{}}r@{{}}}}{ours}{tex_mark}\\\\"
+            f"({number(rec['paper'])}{diff})\\end{{tabular}}")
+
+
+#: The width of the row-name column of a LaTeX table, whose names wrap inside it.
+TEX_ROW_WIDTH = "0.3\\linewidth"
+
+
+def _description(meta: "ResultMeta") -> str:
+    """The config's description (its TOML ``description``), or its name."""
+    import tomllib
+
+    try:
+        return tomllib.loads(meta.config).get("description") or meta.name
+    except (tomllib.TOMLDecodeError, AttributeError):
+        return meta.name
 
 
 def _latex(long: pd.DataFrame, layout: TableLayout, title: str,
-           marks: dict[float, str]) -> str:
-    """The tables of a result as one LaTeX tabular (booktabs) through pandas' Styler: a
-    column group per metric, a column per column value."""
-    frames = {}
+           marks: dict[float, str], meta: "ResultMeta | None" = None) -> str:
+    """The tables of a result in LaTeX: one booktabs table per metric, as the text report
+    has, each narrow enough for a page (\\small, row names wrapped in a column of
+    TEX_ROW_WIDTH, our value over the paper's in each cell), with a caption (the config's
+    description, the metric, and in the first the legend of every mark) and a label
+    ``tab:<name>-<metric>`` for \\ref."""
     head = axis_label(layout.columns)
-    for metric in layout.metrics:
-        rows, columns, body = grid(long, metric, marks, text=_tex_cell)
-        frames[METRIC_LABELS.get(metric, metric)] = pd.DataFrame(
-            body, index=rows, columns=[f"${head} = {c:g}$".replace("T_d", "T_d") for c in columns])
-    table = pd.concat(frames, axis=1)
-    styler = table.style.format_index(escape="latex", axis=0)
+    name = meta.name if meta else title.split(" ", 1)[0]
+    description = _description(meta) if meta else name
     legend = _legend(long, marks).replace(WITHIN, "bold:")
-    caption = ". ".join(filter(None, [title, legend, step_note(long),
-                                      conditioning_note(long)]))
-    return styler.to_latex(hrules=True, multicol_align="c", column_format="l" + "r" * table.shape[1],
-                           caption=_tex_escape(caption), position_float="centering",
-                           environment="table")
+    notes = "; ".join(filter(None, [title, legend, step_note(long), conditioning_note(long)]))
+    notes = notes.replace(NO_VALUE_IN_SOME, "/--").replace("— no value", "-- no value")
+    first = f"tab:{name}-{layout.metrics[0]}"
+    out = []
+    for i, metric in enumerate(layout.metrics):
+        rows, columns, body = grid(long, metric, marks, text=_tex_cell)
+        label = f"tab:{name}-{metric}"
+        what = f"{description}: {METRIC_LABELS.get(metric, metric)}"
+        caption = re.sub(r"--(?=[a-z])", "-{}-",  # an option, not an en dash
+                         _tex_escape(f"{what}. {notes}." if i == 0 else f"{what}."))
+        if i:
+            caption += f" Marks as in Table~\\ref{{{first}}}."
+        lines = ["\\begin{table}", "\\centering", "\\small",
+                 f"\\caption{{{caption}}}", f"\\label{{{label}}}",
+                 f"\\begin{{tabular}}{{@{{}}p{{{TEX_ROW_WIDTH}}}{'r' * len(columns)}@{{}}}}",
+                 "\\toprule",
+                 " & ".join(["", *(f"${head} = {c:g}$" for c in columns)]) + " \\\\",
+                 "\\midrule"]
+        lines += [" & ".join([_tex_escape(r), *b]) + " \\\\" for r, b in zip(rows, body)]
+        lines += ["\\bottomrule", "\\end{tabular}", "\\end{table}", ""]
+        out.append("\n".join(lines))
+    return "\n".join(out)
 
 
 def _tex_escape(text: str) -> str:
@@ -449,7 +485,8 @@ def report(root: Path, fmt: str = "text", width: int | None = None) -> str:
         if fmt == "csv":
             frames.append(long.assign(result=meta.name, axis=layout.columns))
             continue
-        parts.append(render(long, layout, fmt, _title(meta, long), width, meta.paper_table))
+        parts.append(render(long, layout, fmt, _title(meta, long), width, meta.paper_table,
+                            meta))
     tuned = [tuned_report(path, fmt, width) for path in find_tuned(root)]  # fcomp.tune results
     if fmt == "csv":
         if not frames:

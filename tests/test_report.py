@@ -89,14 +89,26 @@ def test_the_column_axis_is_named_from_the_config(tmp_path):
     assert "k = 1" in text and "k = 5" in text and "T_d = " not in text.split("\n")[3]
 
 
-def test_latex_goes_through_the_styler_with_booktabs_and_grouped_heads():
+def test_latex_is_one_booktabs_table_per_metric_that_fits_a_page():
     tex = report(RESULTS / "table2", "latex")
-    for needle in ("\\toprule", "\\midrule", "\\bottomrule", "\\begin{tabular}{l",
-                   "\\multicolumn{3}{c}{Rise time (s)}", "\\multicolumn{3}{c}{Steady state}",
-                   "\\textbf{0.57} (0.57 +0.00)", "$^{*}$"):
-        assert needle in tex, needle
-    body = tex.split("\\midrule")[1].split("\\bottomrule")[0].strip().splitlines()
-    assert len(body) == 14 and all(line.count("&") == 9 for line in body)
+    tables = tex.split("\\begin{table}")[1:]
+    assert len(tables) == 3  # rise, settling, steady state, as the text report
+    for metric, table in zip(("rise_time", "settling_time", "steady_state"), tables):
+        for needle in ("\\toprule", "\\midrule", "\\bottomrule", "\\small",
+                       f"\\label{{tab:table2-{metric}}}",
+                       "\\caption{Table 2: velocity predictors under Coulomb friction: ",
+                       # names wrap in a third of the line, beside three columns of T_d
+                       "\\begin{tabular}{@{}p{0.3\\linewidth}rrr@{}}"):
+            assert needle in table, (metric, needle)
+        body = table.split("\\midrule")[1].split("\\bottomrule")[0].strip().splitlines()
+        assert len(body) == 14 and all(line.count("&") == 3 for line in body)
+    # ours over the paper's value and the difference, bold within tolerance
+    assert "\\textbf{0.57}\\\\(0.57 +0.00)" in tables[0] and "$^{*}$" in tex
+    # the first caption explains every mark and what -- means; the others point to it
+    first = tables[0].split("\\caption{", 1)[1].split("\n", 1)[0]
+    assert "-- no value" in first and "\\S{} no single value" in first
+    assert "-{}-check-conditioning" in first and "--check" not in first
+    assert "Marks as in Table~\\ref{tab:table2-rise_time}" in tables[1]
 
 
 def test_csv_is_the_long_form_one_line_per_cell():
