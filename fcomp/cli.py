@@ -391,7 +391,14 @@ def run(
         "--set", metavar="KEY=VALUE", help="Parameter override, repeatable.")] = [],
     json_out: Annotated[bool, typer.Option("--json", help="Print metrics as JSON.")] = False,
     plot: Annotated[Optional[Path], typer.Option(
-        help="Save a figure of x, u, e, e_v (.png, .pdf or .svg).")] = None,
+        help="Save a figure of x, u, e, e_v (.png, .pdf or .svg), with the rise, the "
+             "settling time and the band marked.")] = None,
+    t_max: Annotated[Optional[float], typer.Option(
+        "--t-max", metavar="SECONDS", help="--plot: end the time axis here (default: the "
+                                           "transient and as long again).",
+        show_default=False)] = None,
+    whole: Annotated[bool, typer.Option(
+        "--whole", help="--plot: the whole horizon on the time axis.")] = False,
     timeseries: Annotated[Optional[Path], typer.Option(
         help="Save the time series (.parquet, .csv, or .mat for MATLAB).")] = None,
 ) -> None:
@@ -408,6 +415,12 @@ def run(
     from fcomp.simulate import simulate
     from fcomp.store import check_series_path, write_series
 
+    if t_max is not None and whole:
+        _fail("--t-max and --whole: choose one")
+    if t_max is not None and not t_max > 0:
+        _fail(f"--t-max: must be positive (got {t_max:g})")
+    if plot is None and (t_max is not None or whole):
+        _fail(f"{'--whole' if whole else '--t-max'}: shapes the figure of --plot; give --plot")
     try:
         sets = parse_sets(set_)
         params, conventions = cfg.single(config, sets, case)
@@ -434,7 +447,8 @@ def run(
                               "params": params.model_dump(mode="json")},
                              units={name: unit for name, (_, unit) in LOG_MEANING.items()})
             if plot is not None:
-                run_figure(result, plot, title)
+                run_figure(result, plot, title, conventions,
+                           math.inf if whole else t_max)
         except ParameterError as exc:  # OutputError: the file and the OS's reason
             _fail(str(exc))
         except (OSError, ValueError) as exc:
@@ -473,6 +487,8 @@ def plot_cmd(
         help="Results: one line per value of this parameter (or case).")] = None,
     only: Annotated[list[str], typer.Option(
         "--only", metavar="KEY=VALUE", help="Results: only the runs with this value; repeatable.")] = [],
+    logy: Annotated[bool, typer.Option(
+        "--logy", help="Results: the metric on a log scale (a heat map's colours too).")] = False,
 ) -> None:
     """Draw a figure: a plot config's runs (the paper's Figures 6-9), or a metric of a
     finished sweep against its parameters, without simulating again.
@@ -512,15 +528,16 @@ def plot_cmd(
             if metric is None or x is None:
                 _fail(f"{source}: a results directory: give --metric and --x")
             df, meta, where = read_metrics(target)
-            df = only_rows(df, parse_only(only))
+            chosen = parse_only(only)
+            df = only_rows(df, chosen)
             path = metric_figure(df, meta, metric, x, out or where / f"{metric}-{x}.png",
-                                 hue=hue, y=y)
+                                 hue=hue, y=y, logy=logy, only=chosen)
         else:
             from fcomp import config as cfg
             from fcomp.plot import figure
 
             for option, value in (("--metric", metric), ("--x", x), ("--y", y),
-                                  ("--hue", hue), ("--only", only)):
+                                  ("--hue", hue), ("--only", only), ("--logy", logy)):
                 if value:
                     _fail(f"{option}: draws a sweep's results; {source} is not a results "
                           "directory (RESULTS/NAME with a metrics.parquet)")

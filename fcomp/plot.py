@@ -1,12 +1,14 @@
 """Figures of simulations: the paper's Figures 6-9 (or any plot config), and the figure of
-one ``fcomp run``, with matplotlib's object API (no pyplot state, any backend-free canvas).
+one ``fcomp run`` (zoomed to its transient, with its rise, settling time and band marked),
+with matplotlib's object API (no pyplot state, any backend-free canvas).
 
 A plot config is an experiment config with a ``[plot]`` section: every run of its sweep is
-simulated and drawn as one line in each panel. Lines are told apart by colour and by line
-style (the first legend parameter sets the style, the next the colour; with one parameter
-both change), legends use the paper's names (``1st order Pade inverse, k = 5``), lines
-that coincide to within COINCIDE of a panel's range are named in a note, and
-``[[plot.mark]]`` entries mark values (Figure 8's x_ss). The format is the file's suffix.
+simulated and drawn as one line in each panel. Lines are told apart by line style and by
+colour and marker together, never by colour alone (the first legend parameter sets the
+style, the next colour and marker; with one parameter all three change; colours from
+Okabe and Ito's colour-blind-safe PALETTE), legends use the paper's names (``1st order
+Pade inverse, k = 5``), lines that coincide to within COINCIDE of a panel's range are
+named in a note, and ``[[plot.mark]]`` entries mark values (Figure 8's x_ss). The format is the file's suffix.
 """
 
 from __future__ import annotations
@@ -33,6 +35,15 @@ COINCIDE = 0.01
 
 STYLES = ("-", "--", ":", "-.")
 WIDTHS = (2.2, 1.6, 1.4, 1.2)  # wider first, so that a coinciding line shows underneath
+
+#: Okabe and Ito's colour-blind-safe palette ("Color Universal Design"), without its black
+#: (kept for references) and with its yellow last (faint on white).
+PALETTE = ("#0072B2", "#E69F00", "#009E73", "#D55E00", "#CC79A7", "#56B4E9", "#F0E442")
+#: Markers, a different count from PALETTE's, so that colour and marker repeat at
+#: different periods.
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "<", ">")
+#: Markers along a time series: spaced by this fraction of the axes' diagonal.
+MARK_EVERY = 0.07
 
 
 def check_figure_path(path: Path, option: str = "--out") -> None:
@@ -95,18 +106,27 @@ def _keep(t: np.ndarray, t_max: float | None) -> np.ndarray:
     return t < end if end >= t[-1] else t <= end
 
 
+def _marker(i: int) -> dict[str, Any]:
+    return {"marker": MARKERS[i % len(MARKERS)], "markevery": (0.02 * (i % 5), MARK_EVERY),
+            "ms": 4.5, "mfc": "none", "mew": 1.1}
+
+
 def _styles(runs, names: tuple[str, ...]) -> list[dict[str, Any]]:
-    """Colour and line style per run: the first legend parameter picks the style, the next
-    ones the colour; with a single parameter each value gets its own colour and style."""
+    """Colour, marker and line style per run, so that no line is told apart by colour
+    alone: the first legend parameter picks the line style, the next ones the colour and
+    the marker together; with a single parameter each value gets its own colour, marker
+    and style. Colours from PALETTE (colour-blind safe)."""
     keys = [tuple(_param(r, n) for n in names) for r in runs]
     if len(names) <= 1:
         values = list(dict.fromkeys(keys))
-        return [{"color": f"C{values.index(k) % 10}", "ls": STYLES[values.index(k) % 4],
-                 "lw": WIDTHS[values.index(k) % 4]} for k in keys]
+        return [{"color": PALETTE[values.index(k) % len(PALETTE)],
+                 "ls": STYLES[values.index(k) % 4], "lw": WIDTHS[values.index(k) % 4],
+                 **_marker(values.index(k))} for k in keys]
     firsts = list(dict.fromkeys(k[0] for k in keys))
     rests = list(dict.fromkeys(k[1:] for k in keys))
     return [{"ls": STYLES[firsts.index(k[0]) % 4], "lw": WIDTHS[firsts.index(k[0]) % 4],
-             "color": f"C{rests.index(k[1:]) % 10}"} for k in keys]
+             "color": PALETTE[rests.index(k[1:]) % len(PALETTE)],
+             **_marker(rests.index(k[1:]))} for k in keys]
 
 
 def _param(run, name: str) -> Any:
@@ -230,29 +250,96 @@ RUN_LABELS = {"r": "reference r", "x": "position x", "x_o": "measured x_o = x(t 
               "u": "u", "e": "e", "e_v": "e_v"}
 
 
-def run_figure(result, out: str | Path, title: str) -> Path:
+def transient_end(result, metrics: dict[str, float]) -> float:
+    """Where ``fcomp run --plot`` ends its time axis by default: the transient and as much
+    again after it (twice the settling time, at least 1 s past it), or the whole horizon
+    when the run did not settle or did not end ok."""
+    settle = metrics.get("settling_time", math.nan)
+    start = float(result.params.reference.start)
+    if result.status != "ok" or not math.isfinite(settle):
+        return float(result.t[-1])
+    return min(float(result.t[-1]), start + max(2.0 * settle, settle + 1.0))
+
+
+def run_title(title: str, params) -> str:
+    """The run's title and, under it, the parameters a reader of the paper looks for first:
+    the observer gain k, the delay T_d, the predictor and its filter N, the friction law."""
+    from fcomp.paper import PREDICTOR_LABELS as names
+
+    pred = params.predictor.name
+    parts = [f"k = {params.observer.k:g}", f"T_d = {params.measurement.delay:g} s",
+             f"{names.get(pred, pred)}, N = {params.predictor.N:g}",
+             f"{params.friction.model} friction"]
+    if not params.observer.compensation:
+        parts[0] = "no compensation"
+    return f"fcomp run: {title}\n" + ", ".join(parts)
+
+
+def run_figure(result, out: str | Path, title: str, conventions=None,
+               t_max: float | None = None) -> Path:
     """The figure of one run: position (with the reference and the measured position),
-    control force, friction-estimation error and velocity-prediction error over time."""
+    control force, friction-estimation error and velocity-prediction error over time.
+
+    The time axis ends at ``t_max`` (default: :func:`transient_end`; ``math.inf`` for the
+    whole horizon). The panel of the measured signal (``conventions.signal``, x by
+    default) marks the rise (from its low to its high level, shaded), the settling time
+    and the settling band around the final value, as fcomp.metrics measures them under
+    ``conventions`` (default fcomp.params.Metrics()); the title names k, T_d, N."""
     from matplotlib.figure import Figure
 
+    from fcomp.metrics import _first_crossing, result_metrics
+    from fcomp.params import Metrics
+
     check_figure_path(Path(out), "--plot")
+    conv = conventions if conventions is not None else Metrics()
+    metrics = result_metrics(result, conv)
+    end = transient_end(result, metrics) if t_max is None else t_max
     fig = Figure(figsize=(7.5, 8), layout="constrained")
     axes = fig.subplots(len(RUN_PANELS), 1, sharex=True)
-    keep = _keep(result.t, None)
+    keep = _keep(result.t, None if not math.isfinite(end) else end)
     t = result.t[keep]
     for ax, (signals, ylabel) in zip(axes, RUN_PANELS):
         for j, name in enumerate(s for s in signals if s != "r"):
-            style = {"color": f"C{j}", "ls": STYLES[j % 4], "lw": 1.3}
+            style = {"color": PALETTE[j], "ls": STYLES[j % 4], "lw": 1.3}
             ax.plot(t, result[name][keep], label=RUN_LABELS[name], **style)
         if "r" in signals:
             ax.plot(t, result["r"][keep], label=RUN_LABELS["r"], color="k", ls="--", lw=0.8)
+        if conv.signal in signals and result.status == "ok":
+            _step_marks(ax, result, metrics, conv, _first_crossing)
         ax.set_ylabel(ylabel, fontsize=8)
         ax.grid(True, alpha=0.3)
         if len(signals) > 1:
-            ax.legend(fontsize=7)
+            ax.legend(fontsize=7, loc="lower right")
     axes[-1].set_xlabel("t [s]")
+    axes[-1].set_xlim(float(t[0]), min(end, float(result.t[-1])))
     status = "" if result.status == "ok" else \
         f" ({result.status} at t = {result.t_fail:.3g} s)" if math.isfinite(result.t_fail) \
         else f" ({result.status})"
-    fig.suptitle(f"fcomp run: {title}{status}", fontsize=10)
+    shown = "" if end >= result.t[-1] else f"; t to {end:.3g} of {result.t[-1]:g} s"
+    fig.suptitle(run_title(title, result.params) + status + shown, fontsize=9)
     return _save(fig, out)
+
+
+def _step_marks(ax, result, metrics: dict[str, float], conv, first_crossing) -> None:
+    """The rise (shaded from the low to the high level's first crossing), the settling time
+    (a vertical line) and the band (a shaded strip around the final value) on ``ax``."""
+    start = float(result.params.reference.start)
+    t = result.t
+    keep = t >= start
+    y = result[conv.signal]
+    y_ss = metrics["steady_state"]
+    y_ref = y_ss if conv.relative_to == "final" else float(result.params.reference.amplitude)
+    sign = 1.0 if y_ref >= 0 else -1.0
+    band = conv.settle_band * abs(y_ref)
+    ax.axhspan(y_ref - band, y_ref + band, facecolor=PALETTE[2], alpha=0.3,
+               edgecolor=PALETTE[2], lw=0.6,
+               label=f"±{conv.settle_band:.0%} band around {y_ref:.4g}")
+    rise = metrics["rise_time"]
+    if math.isfinite(rise):
+        lo = start + first_crossing(t[keep] - start, sign * y[keep], sign * conv.rise_low * y_ref)
+        ax.axvspan(lo, lo + rise, color=PALETTE[4], alpha=0.15, lw=0,
+                   label=f"rise {conv.rise_low:.0%}-{conv.rise_high:.0%}: {rise:.3g} s")
+    settle = metrics["settling_time"]
+    if math.isfinite(settle):
+        ax.axvline(start + settle, color=PALETTE[3], ls="-.", lw=1.1,
+                   label=f"settled: {settle:.4g} s")

@@ -3,7 +3,9 @@ metrics.parquet (nothing is simulated again).
 
 ``fcomp plot RESULTS/NAME --metric settling_time --x measurement.delay --hue case`` draws
 one line per value of ``--hue`` (and per value of any other sweep axis that varies, so
-that no line joins points of different runs); with ``--y`` a heat map of the metric over
+that no line joins points of different runs), told apart by colour (colour-blind safe),
+marker and line style, the legend outside the axes, ``--logy`` for a log scale and the
+``--only`` selection in the title; with ``--y`` a heat map of the metric over
 x and y, its value written in each cell. A missing metric (a run that did not settle, or
 diverged) is a gap in a line or a grey cell. The format is the file's suffix.
 """
@@ -11,6 +13,7 @@ diverged) is a gap in a line or a grey cell. The format is the file's suffix.
 from __future__ import annotations
 
 import math
+import textwrap
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -21,7 +24,7 @@ import pandas as pd
 from fcomp.errors import ParameterError, nearest
 from fcomp.metrics import METRIC_LABELS
 from fcomp.paper import CASE_LABELS, PREDICTOR_LABELS
-from fcomp.plot import STYLES, _save, check_figure_path
+from fcomp.plot import MARKERS, PALETTE, STYLES, _save, check_figure_path
 from fcomp.registry import METRIC_NAMES
 from fcomp.table import CASE
 
@@ -97,14 +100,45 @@ def _positions(values: pd.Series) -> tuple[np.ndarray, list[Any] | None]:
     return np.array([cats.index(v) for v in values], dtype=float), cats
 
 
+def line_style(i: int) -> dict[str, Any]:
+    """The i-th line of a sweep's figure: its colour (PALETTE, colour-blind safe), marker
+    and line style, each cycling at its own period (7, 9 and 4 x 7), so that no two of the
+    first 252 lines look alike and none is told apart by colour alone."""
+    return {"color": PALETTE[i % len(PALETTE)], "marker": MARKERS[i % len(MARKERS)],
+            "ls": STYLES[(i // len(PALETTE)) % len(STYLES)]}
+
+
+def selection_text(only: dict[str, list[Any]] | None) -> str:
+    """'Heun's method, k = 5 or 10' for the --only selection, '' without one."""
+    parts = []
+    for key, values in (only or {}).items():
+        shown = " or ".join(_tick(key, v) for v in values)
+        parts.append(shown if key == CASE else f"{_short_name(key)} = {shown}")
+    return ", ".join(parts)
+
+
+def _short_name(column: str) -> str:
+    return {"observer.k": "k", "measurement.delay": "T_d"}.get(column, column)
+
+
 def metric_figure(df: pd.DataFrame, meta: dict[str, Any], metric: str, x: str, out: Path,
-                  hue: str | None = None, y: str | None = None) -> Path:
+                  hue: str | None = None, y: str | None = None, logy: bool = False,
+                  only: dict[str, list[Any]] | None = None) -> Path:
     """Draw ``metric`` of the runs in ``df`` (a metrics.parquet table) against ``x``: lines
-    (one per ``hue`` value and per other varying sweep axis), or a heat map over x and
-    ``y``; save it at ``out``."""
+    (one per ``hue`` value and per other varying sweep axis; the legend outside the axes),
+    or a heat map over x and ``y``; the metric on a log scale with ``logy`` (a log colour
+    scale for a heat map); ``only``, the selection the rows were picked by, goes into the
+    title. Save it at ``out``."""
+    check_figure_path(out)
+    return _save(build_metric_figure(df, meta, metric, x, hue, y, logy, only), out)
+
+
+def build_metric_figure(df: pd.DataFrame, meta: dict[str, Any], metric: str, x: str,
+                        hue: str | None = None, y: str | None = None, logy: bool = False,
+                        only: dict[str, list[Any]] | None = None):
+    """The matplotlib Figure of :func:`metric_figure`, not saved."""
     from matplotlib.figure import Figure
 
-    check_figure_path(out)
     _check(df, metric, {"--x": x, "--hue": hue, "--y": y})
     if y is not None and hue is not None:
         raise ParameterError("--hue: not with --y (a heat map has one value per cell)")
@@ -114,16 +148,19 @@ def metric_figure(df: pd.DataFrame, meta: dict[str, Any], metric: str, x: str, o
     ax = fig.subplots()
     name = meta.get("name", "")
     if y is None:
-        _lines(ax, df, meta, metric, x, hue)
+        _lines(fig, ax, df, meta, metric, x, hue, logy)
         title = f"{name}: {METRIC_LABELS[metric].split(' [')[0]} against {x}"
     else:
-        _heat_map(fig, ax, df, meta, metric, x, y)
+        _heat_map(fig, ax, df, meta, metric, x, y, logy)
         title = f"{name}: {METRIC_LABELS[metric].split(' [')[0]} over {x} and {y}"
-    fig.suptitle(title, fontsize=10)
-    return _save(fig, out)
+    chosen = selection_text(only)
+    if chosen:
+        title += f" ({chosen})"
+    fig.suptitle(textwrap.fill(title, 90), fontsize=10)
+    return fig
 
 
-def _lines(ax, df, meta, metric, x, hue) -> None:
+def _lines(fig, ax, df, meta, metric, x, hue, logy=False) -> None:
     keys = [hue] if hue else []
     keys += [a for a in sweep_axes(meta) if a in df.columns and a not in (x, hue)
              and df.groupby(keys + [x], dropna=False)[a].nunique(dropna=False).gt(1).any()]
@@ -137,24 +174,31 @@ def _lines(ax, df, meta, metric, x, hue) -> None:
         label = ", ".join(filter(None, (_value_name(k, v) for k, v in zip(keys, key)))) or None
         values = part[metric].astype(float)
         missing += int(values.isna().sum())
-        ax.plot(part["_x"], values, marker="os^vD<>"[i % 7], ms=5, color=f"C{i % 10}",
-                ls=STYLES[(i // 10) % 4], lw=1.4, label=label)
+        ax.plot(part["_x"], values, ms=5, lw=1.4, label=label, **line_style(i))
     if cats is not None:
         ax.set_xticks(range(len(cats)), [_tick(x, c) for c in cats], rotation=20, ha="right",
                       fontsize=8)
     elif df["_x"].nunique() <= 12:  # a few swept values: a tick at each
         ax.set_xticks(sorted(df["_x"].dropna().unique()))
     ax.set_xlabel(axis_label(x))
-    ax.set_ylabel(METRIC_LABELS[metric])
-    ax.grid(True, alpha=0.3)
-    if keys:
-        ax.legend(fontsize=7, ncols=2 if len(ax.lines) > 8 else 1)
+    ax.set_ylabel(METRIC_LABELS[metric] + (" (log scale)" if logy else ""))
+    if logy:
+        from matplotlib.ticker import FuncFormatter, LogLocator
+
+        ax.set_yscale("log")
+        ax.yaxis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
+        for axis_format in (ax.yaxis.set_major_formatter, ax.yaxis.set_minor_formatter):
+            axis_format(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.grid(True, alpha=0.3, which="both" if logy else "major")
+    if keys:  # outside the axes, under them: it covers no data
+        fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", fontsize=7,
+                   ncols=min(3, len(ax.lines)))
     if missing:
         ax.set_title(f"{missing} runs without a value (not settled, or failed) are gaps",
                      fontsize=7, loc="left", style="italic")
 
 
-def _heat_map(fig, ax, df, meta, metric, x, y) -> None:
+def _heat_map(fig, ax, df, meta, metric, x, y, logy=False) -> None:
     dup = df.groupby([y, x], dropna=False).size()
     if (dup > 1).any():
         others = [a for a in sweep_axes(meta) if a in df.columns and a not in (x, y)
@@ -172,8 +216,20 @@ def _heat_map(fig, ax, df, meta, metric, x, y) -> None:
     cmap = colormaps["viridis"].with_extremes(bad="0.85")
     numeric_y = pd.api.types.is_numeric_dtype(df[y]) and not pd.api.types.is_bool_dtype(df[y])
     # numbers grow upwards, as on a plot; names read downwards in config order, as in a table
-    im = ax.imshow(data, cmap=cmap, aspect="auto", origin="lower" if numeric_y else "upper")
-    fig.colorbar(im, ax=ax, label=METRIC_LABELS[metric])
+    norm = None
+    if logy:
+        from matplotlib.colors import LogNorm
+
+        norm = LogNorm()
+        data = np.ma.masked_where(~(data > 0), data)
+    im = ax.imshow(data, cmap=cmap, aspect="auto", origin="lower" if numeric_y else "upper",
+                   norm=norm)
+    bar = fig.colorbar(im, ax=ax, label=METRIC_LABELS[metric] + (" (log scale)" if logy else ""))
+    if logy:
+        from matplotlib.ticker import FuncFormatter
+
+        bar.ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        bar.ax.yaxis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     ax.set_xticks(range(len(xs)), [_tick(x, v) for v in xs], fontsize=8)
     ax.set_yticks(range(len(ys)), [_tick(y, v) for v in ys], fontsize=8)
     ax.set_xlabel(axis_label(x))

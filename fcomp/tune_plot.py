@@ -1,7 +1,9 @@
 """The figure of a tuning result: the objective against the tuned parameter, for each cell.
 
 One panel per table row, one line per column value (T_d for the paper's tables) through the
-cell's evaluations; a star at the tuned value and a ring at the config's own value. With
+cell's evaluations; a star at the tuned value and a ring at the config's own value, the
+search's bounds dotted; the title and the axes name the objective and the parameter with
+their units. With
 the objective ``stable`` the curve is 1 where the run ended ok and settled, 0 where not.
 Runs that diverged or lack the metric (+inf) are drawn as crosses on the panel's top edge.
 """
@@ -9,10 +11,14 @@ Runs that diverged or lack the metric (+inf) are drawn as crosses on the panel's
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 import numpy as np
 
+from fcomp.metrics import METRIC_LABELS
+from fcomp.plot import MARKERS, PALETTE, STYLES
+from fcomp.sweep_plot import axis_label as param_label
 from fcomp.table import axis_label
 from fcomp.tune_report import STABLE, read_tuned, tuned_cells
 
@@ -30,14 +36,19 @@ def tuning_figure(result: str | Path, out: str | Path) -> Path:
     fig = Figure(figsize=(4.2 * ncol, 2.8 * nrow), layout="constrained")
     axes = fig.subplots(nrow, ncol, squeeze=False).ravel()
     column = axis_label(meta.get("layout", {}).get("columns", "measurement.delay"))
+    objective = ("stable (1: ended ok and settled)" if spec["objective"] == STABLE
+                 else METRIC_LABELS.get(spec["objective"], spec["objective"]))
+    param = param_label(spec["param"])
     for ax, row in zip(axes, rows):
         part = df[(labels["row"] == row).to_numpy()]
         tops = []
-        for (_, rec), col in zip(part.iterrows(), labels.loc[labels["row"] == row, "column"]):
+        for j, ((_, rec), col) in enumerate(zip(part.iterrows(),
+                                                labels.loc[labels["row"] == row, "column"])):
             x = np.asarray(rec["eval_values"], dtype=float)
             y = np.asarray(rec["eval_objectives"], dtype=float)
             finite = np.isfinite(y)
-            line, = ax.plot(x[finite], y[finite], ".-", lw=1, ms=3,
+            line, = ax.plot(x[finite], y[finite], lw=1, ms=3, color=PALETTE[j % len(PALETTE)],
+                            marker=MARKERS[j % len(MARKERS)], ls=STYLES[j % len(STYLES)],
                             label=f"{column}={col:g}" if isinstance(col, float) else str(col))
             tops.append((x[~finite], line.get_color()))
             if math.isfinite(rec["value"]) and math.isfinite(rec["objective"]):
@@ -50,15 +61,18 @@ def tuning_figure(result: str | Path, out: str | Path) -> Path:
             ax.plot(x, np.full(x.shape, top), "x", color=color, ms=4)
         if spec["log"]:
             ax.set_xscale("log")
+        for bound in (spec["lo"], spec["hi"]):
+            ax.axvline(bound, color="0.5", ls=":", lw=0.8)
         ax.set_title(row, fontsize=8)
-        ax.set_xlabel(spec["param"], fontsize=8)
-        ax.set_ylabel("stable" if spec["objective"] == STABLE else spec["objective"], fontsize=8)
+        ax.set_xlabel(textwrap.fill(param, 45), fontsize=7)
+        ax.set_ylabel(textwrap.fill(objective, 30), fontsize=7)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=6)
     for ax in axes[len(rows):]:
         ax.set_visible(False)
-    fig.suptitle(f"{meta.get('name')}: {spec['objective']} against {spec['param']} "
-                 "(star: tuned, ring: config, x: diverged or missing)", fontsize=9)
+    fig.suptitle(textwrap.fill(f"{meta.get('name')}: {objective} against {param}", 95)
+                 + "\nstar: tuned, ring: the config's value, x: diverged or no value, "
+                 "dotted: the search's bounds", fontsize=9)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=100)

@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 from fcomp import config
 from fcomp.cli import app
 from fcomp.errors import ParameterError
-from fcomp.plot import _keep, _styles, check_panels, coinciding, value_label
+from fcomp.plot import PALETTE, _keep, _styles, check_panels, coinciding, value_label
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results"
@@ -102,8 +102,51 @@ def test_lines_differ_in_style_by_predictor_and_in_colour_by_gain():
     assert by_run[("exact", 1.0)]["ls"] != by_run[("pade1", 1.0)]["ls"]
     assert by_run[("exact", 1.0)]["color"] == by_run[("pade1", 1.0)]["color"]
     assert len({(s["ls"], s["color"]) for s in styles}) == len(styles)
+    # k is told apart by marker as well as colour (not by colour alone), from a
+    # colour-blind-safe palette
+    assert by_run[("exact", 1.0)]["marker"] == by_run[("pade1", 1.0)]["marker"]
+    assert len({by_run[("exact", k)]["marker"] for k in (1.0, 5.0, 10.0)}) == 3
+    assert {s["color"] for s in styles} <= set(PALETTE)
     one = _styles(config.load("fig7").runs, ("observer.k",))
     assert len({s["ls"] for s in one}) == len({s["color"] for s in one}) == 3
+    assert len({s["marker"] for s in one}) == 3
+
+
+def test_sweep_lines_differ_beyond_the_palette_and_the_legend_is_outside():
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from fcomp.store import read_table
+    from fcomp.sweep_plot import build_metric_figure, line_style
+
+    looks = [tuple(sorted(line_style(i).items())) for i in range(63)]
+    assert len(set(looks)) == 63  # 7 colours x 9 markers: none alike, colours repeat
+    assert line_style(0)["color"] == line_style(7)["color"]
+    assert line_style(0)["ls"] != line_style(7)["ls"] and \
+        line_style(0)["marker"] != line_style(7)["marker"]
+    df, meta = read_table(RESULTS / "table3" / "metrics.parquet")
+    fig = build_metric_figure(df, meta, "settling_time", "measurement.delay", hue="case")
+    FigureCanvasAgg(fig).draw()
+    ax, legend = fig.axes[0], fig.legends[0]
+    assert len(ax.lines) == 14 and len(legend.get_texts()) == 14
+    assert not legend.get_window_extent().overlaps(ax.get_window_extent())
+    part = df[df["observer.k"] == 3]
+    fig = build_metric_figure(part, meta, "settling_time", "measurement.delay", hue="case",
+                              logy=True, only={"observer.k": [3], "case": ["heun", "euler"]})
+    assert ax.get_yscale() == "linear" and fig.axes[0].get_yscale() == "log"
+    assert " ".join(fig.get_suptitle().split()).endswith(
+        "(k = 3, Heun's method or Euler approximation)")
+
+
+def test_plot_logy_and_only_through_the_command_line(tmp_path):
+    out = tmp_path / "s.svg"
+    res = runner.invoke(app, ["plot", str(RESULTS / "table3"), "--metric", "settling_time",
+                              "--x", "measurement.delay", "--hue", "case", "--only",
+                              "observer.k=3", "--logy", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    svg = out.read_text()
+    assert "(k = 3)" in svg and "settling time [s] (log scale)" in svg
+    res = runner.invoke(app, ["plot", "fig6", "--logy"])
+    assert res.exit_code == 2 and "--logy" in res.output
 
 
 def test_marks_must_name_a_panel_and_a_run(tmp_path):
@@ -136,5 +179,44 @@ def test_run_plot_has_a_title_units_and_refuses_unknown_types(tmp_path):
     assert res.exit_code == 0, res.output
     svg = out.read_text()
     for text in ("fcomp run: defaults, solver.horizon = 2, observer.k = 3", "position [m]",
-                 "control force u [N]", "t [s]"):
+                 "control force u [N]", "t [s]", "k = 3, T_d = 0.1 s", "N = 100"):
         assert text in svg, text
+
+
+def test_run_plot_zooms_to_the_transient_and_marks_rise_settling_and_band(tmp_path):
+    from types import SimpleNamespace
+
+    from fcomp.params import SimParams
+    from fcomp.plot import transient_end
+
+    params = SimParams()
+    run = SimpleNamespace(status="ok", t=np.linspace(0, 40, 4001), params=params)
+    assert transient_end(run, {"settling_time": 1.16}) == pytest.approx(2.32)
+    assert transient_end(run, {"settling_time": 0.5}) == pytest.approx(1.5)  # 1 s past it
+    assert transient_end(run, {"settling_time": float("nan")}) == 40.0  # never settled
+    out = tmp_path / "cell.svg"
+    args = ["run", "table2", "--case", "heun", "--set", "observer.k=5", "--set",
+            "measurement.delay=0.3", "--plot", str(out)]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0, res.output
+    svg = out.read_text()
+    # the cell settles in 1.158 s (README): the axis ends at twice that, of the 40 s run
+    for text in ("k = 5, T_d = 0.3 s, Heun's method, N = 1", "t to 2.32 of 40 s",
+                 "settled: 1.158 s", "±1% band", "rise 10%-90%: 0.782 s"):
+        assert text in svg, text
+    res = runner.invoke(app, [*args, "--whole"])
+    assert res.exit_code == 0 and "t to" not in out.read_text()
+    res = runner.invoke(app, [*args, "--t-max", "5"])
+    assert res.exit_code == 0 and "t to 5 of 40 s" in out.read_text()
+    res = runner.invoke(app, [*args, "--whole", "--t-max", "5"])
+    assert res.exit_code == 2 and "choose one" in res.output
+
+
+def test_tuning_figure_names_objective_and_parameter_with_units(tmp_path):
+    from fcomp.tune_plot import tuning_figure
+
+    out = tuning_figure(RESULTS / "studies" / "tune" / "projection-table3-iae.parquet",
+                        tmp_path / "t.svg")
+    svg = out.read_text()
+    assert "table3: IAE, integral of |r - x| [m s] against predictor.N (derivative filter " \
+        "[rad/s])" in svg
