@@ -302,3 +302,20 @@ def test_tuning_figure_and_text_report(tmp_path):
     with pytest.raises(ParameterError, match="no tuning result"):
         tuning_figure(tmp_path / "nothing", tmp_path / "g.png")
     assert store.read_table(s.out / "tuned.parquet")[1]["tune"]["objective"] == "stable"
+
+
+@pytest.mark.parametrize("width", [80, 100])
+def test_committed_tuning_and_robustness_reports_fit_the_width(width):
+    """Every committed tuning result (results/studies/tune/, under their own names) and the
+    robustness study print within the width, as the paper tables do (issue 21)."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "results" / "studies"
+    runner = CliRunner()
+    res = runner.invoke(app, ["report", str(root / "tune"), "--width", str(width)])
+    assert res.exit_code == 0, res.output
+    assert res.output.count("predictor.N tuned in [0.1, 1000]") == 12
+    res2 = runner.invoke(app, ["report", str(root / "robust_table3"), "--width", str(width)])
+    assert res2.exit_code == 0 and "median [5 %, 95 %]" in res2.output
+    for text in (res.output, res2.output):
+        assert max(map(len, text.splitlines())) <= width
