@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from fcomp.table import CASE, SAMPLE, TableLayout, axis_label, cell_key, row_label
-from fcomp.textgrid import fit, narrow, one_line
+from fcomp.textgrid import fit, latex, narrow, one_line
 
 QUANTILES = {"q05": 0.05, "median": 0.5, "q95": 0.95}
 #: Below this many runs a cell's 5 % and 95 % order statistics are its smallest and largest
@@ -85,7 +85,8 @@ def _fmt(v: float) -> str:
 
 def render(table: pd.DataFrame, layout: TableLayout, fmt: str, title: str,
            width: int | None = None) -> str:
-    """The summary in text (no wider than ``width``; None: no limit), markdown or csv: a
+    """The summary in text (no wider than ``width``; None: no limit), markdown, latex or
+    csv: a
     line per cell, each metric as ``median [5 %, 95 %]``. A cell of fewer than FEW_RUNS
     runs is marked (FEW_MARK), with a note that its 5 % and 95 % quantiles are its
     smallest and largest value."""
@@ -108,6 +109,9 @@ def render(table: pd.DataFrame, layout: TableLayout, fmt: str, title: str,
         notes.append(f"{FEW_MARK} fewer than {FEW_RUNS} runs ({few} of {len(table)} cells): "
                      "the 5 % and 95 % quantiles are then the smallest and largest run, not "
                      "estimates of those quantiles; more samples give them")
+    if fmt == "latex":  # each metric's quantiles under its median, to fit a page
+        stacked = [r[:5] + [c.replace(" [", "\n[", 1) for c in r[5:]] for r in rows]
+        return latex(title, header, stacked, notes)
     if fmt == "markdown":
         flat = [one_line(h) for h in header]
         lines = [f"### {title}", "", "| " + " | ".join(flat) + " |",

@@ -79,4 +79,37 @@ def fit(title: str, header: list[str], rows: list[list[str]], width: int | None,
     return "\n".join(out) + "\n"
 
 
-__all__ = ["fit", "chunks", "narrow", "one_line", "MIN_ROW_WIDTH"]
+def _tex(text: str) -> str:
+    from fcomp.report import _tex_escape  # the report's escapes and marks
+
+    text = _tex_escape(text).replace("—", "--").replace("≥", "$\\geq$")
+    return text.replace("≤", "$\\leq$").replace("°", "$^{\\circ}$")
+
+
+def _stack(text: str, align: str, where: str) -> str:
+    """A cell; one with line breaks as a nested tabular (no package needed)."""
+    lines = [_tex(line) for line in text.split("\n")]
+    if len(lines) == 1:
+        return lines[0]
+    # "\\{}": a line that starts with "[" is no optional argument of the line break
+    return (f"\\begin{{tabular}}[{where}]{{@{{}}{align}@{{}}}}" + "\\\\{}".join(lines)
+            + "\\end{tabular}")
+
+
+def latex(title: str, header: list[str], rows: list[list[str]], notes=(),
+          label: str | None = None) -> str:
+    """The table as one booktabs table for a page: \\small, the first column wrapped in a
+    quarter of the line, two-line heads and cells (a line break in their text) stacked; the
+    title and the notes in its caption."""
+    caption = ". ".join(filter(None, [title, "; ".join(n for n in notes if n)]))
+    lines = ["\\begin{table}", "\\centering", "\\small",
+             f"\\caption{{{_tex(caption)}}}", *([f"\\label{{{label}}}"] if label else []),
+             "\\begin{tabular}{@{}p{0.25\\linewidth}" + "r" * (len(header) - 1) + "@{}}",
+             "\\toprule", " & ".join(_stack(h, "c", "b") for h in header) + " \\\\",
+             "\\midrule"]
+    lines += [" & ".join(_stack(c, "r", "t") for c in r) + " \\\\" for r in rows]
+    lines += ["\\bottomrule", "\\end{tabular}", "\\end{table}"]
+    return "\n".join(lines) + "\n"
+
+
+__all__ = ["fit", "latex", "chunks", "narrow", "one_line", "MIN_ROW_WIDTH"]

@@ -23,7 +23,7 @@ from fcomp.paper import published
 from fcomp.table import CASE, NO_OBSERVER_CASES, TableLayout, axis_label, row_label
 from fcomp import store
 from fcomp.errors import ParameterError
-from fcomp.textgrid import fit, narrow, one_line
+from fcomp.textgrid import fit, latex, narrow, one_line
 
 #: The objective that asks for the stability margin (fcomp.tune), and the file of a result.
 STABLE = "stable"
@@ -99,6 +99,15 @@ def at_bound(value: float, spec: dict[str, Any]) -> str:
     return "low" if u(value) - lo <= tol else "high" if hi - u(value) <= tol else ""
 
 
+def _bound(rec: Any, spec: dict[str, Any]) -> str:
+    """A cell's :func:`at_bound`; for a stability margin only "high", when the run is
+    stable up to the upper bound (no unstable value found above it)."""
+    if spec["objective"] == STABLE:
+        up, value = rec["upper"], rec["value"]
+        return "high" if math.isnan(up) and math.isfinite(value) else ""
+    return at_bound(rec["value"], spec)
+
+
 #: How a value at a bound of the search is printed, and what the mark means.
 BOUND_MARK = {"low": "≤", "high": "≥"}
 
@@ -119,7 +128,7 @@ def tuned_cells(df: pd.DataFrame, meta: dict[str, Any]) -> pd.DataFrame:
         out.append({"row": row_label(key, layout), "column": rec.get(layout.columns),
                     "paper": paper, **{c: rec[c] for c in (
                         "config_value", "config_objective", "value", "objective", "upper",
-                        "evaluations")}, "bound": at_bound(rec["value"], spec)})
+                        "evaluations")}, "bound": _bound(rec, spec)})
     return pd.DataFrame(out)
 
 
@@ -168,10 +177,15 @@ def _table(df: pd.DataFrame, meta: dict[str, Any]) -> tuple[list[str], list[list
         line.append(str(int(rec.evaluations)))
         rows.append(line)
     notes = []
-    if any(c.endswith("—") for r in rows for c in r[2:]):
-        notes.append("— no value: " + ("no value of the search is stable, or no paper "
-                                       "value" if stable else "every evaluation diverged or "
-                                       "lacks the metric, or no paper value"))
+    dash = {j for r in rows for j, c in enumerate(r) if j >= 2 and c.endswith("—")}
+    if dash:
+        meaning = {f"paper\n{p}": "the paper has no such cell",
+                   "stable\nup to": "no value of the search is stable",
+                   "unstable\nfrom": "none found, stable up to the upper bound",
+                   f"tuned\n{p}": "every evaluation diverged or lacks the metric"}
+        said = [f"{one_line(header[j])}: {meaning[header[j]]}" for j in sorted(dash)
+                if header[j] in meaning]
+        notes.append("— " + ("; ".join(said) if said else "no value"))
     if any(c.endswith("inf") for r in rows for c in r):
         notes.append("inf: the run diverged or lacks the metric (did not settle)")
     at = int((cells["bound"] != "").sum())
@@ -209,26 +223,9 @@ def render_tuned(df: pd.DataFrame, meta: dict[str, Any], fmt: str = "text",
         lines += ["| " + " | ".join(r) + " |" for r in rows]
         return "\n".join(lines + [""] + notes) + "\n"
     if fmt == "latex":
-        return _latex(title, header, rows, notes)
+        return latex(title, header, rows, notes, label=f"tab:{meta.get('name')}-tuned-"
+                     f"{spec['param']}-{spec['objective']}")
     return fit(title, header, rows, width, keep=2, notes=tuple(notes))
-
-
-def _latex(title: str, header: list[str], rows: list[list[str]], notes: list[str]) -> str:
-    """One booktabs table, the notes in its caption."""
-    from fcomp.report import _tex_escape
-
-    def tex(text: str) -> str:
-        text = _tex_escape(text).replace("—", "--").replace("≥", "$\\geq$")
-        return text.replace("≤", "$\\leq$")
-
-    head = [tex(one_line(h)) for h in header]
-    lines = ["\\begin{table}", "\\centering",
-             f"\\caption{{{tex(title + '. ' + '; '.join(notes))}}}",
-             "\\begin{tabular}{l" + "r" * (len(header) - 1) + "}", "\\toprule",
-             " & ".join(head) + " \\\\", "\\midrule"]
-    lines += [" & ".join(tex(c) for c in r) + " \\\\" for r in rows]
-    lines += ["\\bottomrule", "\\end{tabular}", "\\end{table}"]
-    return "\n".join(lines) + "\n"
 
 
 def tuned_report(path: str | Path, fmt: str = "text", width: int | None = None) -> str:

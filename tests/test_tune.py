@@ -319,3 +319,25 @@ def test_committed_tuning_and_robustness_reports_fit_the_width(width):
     assert res2.exit_code == 0 and "median [5 %, 95 %]" in res2.output
     for text in (res.output, res2.output):
         assert max(map(len, text.splitlines())) <= width
+
+
+def test_a_margin_is_marked_only_when_stable_up_to_the_bound_and_latex_fits_a_page():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "results" / "studies"
+    runner = CliRunner()
+    path = root / "tune" / "projection-table2-stable.parquet"
+    res = runner.invoke(app, ["report", str(path), "--width", "0"])
+    lines = {" ".join(line.split()[:5]): line for line in res.output.splitlines()}
+    # 991 is a margin found below the bound (unstable from 1000): no mark; at T_d = 0.2 the
+    # run is stable up to 1000, so the margin may lie beyond it
+    assert lines["Euler approximation, k=1 0.1 100"].split()[-3:] == ["991", "1e+03", "16"]
+    assert "≥1e+03" in lines["Euler approximation, k=1 0.2 100"]
+    assert "unstable from: none found, stable up to the upper bound" in res.output
+    res = runner.invoke(app, ["report", str(path), "--format", "latex"])
+    assert res.exit_code == 0 and "\\label{tab:table2-tuned-predictor.N-stable}" in res.output
+    assert "$\\geq$1e+03" in res.output and "\\small" in res.output
+    tex = runner.invoke(app, ["report", str(root / "robust_table3"), "--format", "latex"])
+    assert tex.exit_code == 0 and "\\begin{tabular}{@{}p{0.25\\linewidth}rrrrrrr@{}}" in tex.output
+    # a median over its quantiles; "\\[" would read the quantiles as a length
+    assert "0.569\\\\{}[0.394, 0.665]" in tex.output and "\\\\[" not in tex.output
