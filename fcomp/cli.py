@@ -510,6 +510,11 @@ def plot_cmd(
         from fcomp.tune_plot import tuning_figure
 
         tuned = tunings[0]
+        for option, value in (("--metric", metric), ("--x", x), ("--y", y), ("--hue", hue),
+                              ("--only", only), ("--logy", logy)):
+            if value:
+                _fail(f"{option}: draws a sweep's results; {tuned} is a tuning result (its "
+                      "figure is the objective against the tuned parameter)")
         try:
             default = (tuned.parent / "tuned.png" if tuned.name == TUNED_FILE
                        else tuned.with_suffix(".png"))

@@ -247,6 +247,8 @@ def test_cli_tune_report_and_plot(small_config, tmp_path):
     assert max(map(len, res.output.splitlines())) <= 80
     res = runner.invoke(app, ["plot", str(copy)])
     assert res.exit_code == 0 and copy.with_suffix(".png").is_file(), res.output
+    res = runner.invoke(app, ["plot", str(copy), "--metric", "iae"])
+    assert res.exit_code == 2 and "--metric: draws a sweep's results" in res.output
     (copy.parent / "b-stable.parquet").write_bytes(tuned.read_bytes())
     res = runner.invoke(app, ["plot", str(copy.parent)])
     assert res.exit_code == 2 and "holds 2 tuning results; name one: a-iae.parquet, " \
