@@ -247,7 +247,8 @@ def tune(
         help="Deprecated: the former name of --only.")] = [],
     out: Annotated[Path, typer.Option(metavar="DIR", help="Results directory.")] = Path("results"),
     jobs: Annotated[int, typer.Option(
-        metavar="N", help="Parallel workers, as joblib's n_jobs: -1 all cores, -2 all but one.")] = 2,
+        metavar="N", help="Parallel workers, as joblib's n_jobs: -1 all cores, -2 all but "
+                          "one.")] = 2,
     backend: Annotated[Backend, typer.Option(
         help="How a round's evaluations are spread; auto runs a small round in this "
              "process.")] = "auto",
@@ -261,8 +262,8 @@ def tune(
                           "by cell).")] = False,
     format: Annotated[ReportFormat, typer.Option("--format", help="Output format.")] = "text",
     width: Annotated[Optional[int], typer.Option(
-        metavar="COLUMNS", help="Text: the width to fit (default: the terminal's, $COLUMNS, else 100); "
-             "0 for no limit.")] = None,
+        metavar="COLUMNS", help="Text: the width to fit (default: the terminal's, $COLUMNS, "
+                                "else 100); 0 for no limit.")] = None,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress.")] = False,
     verbose: Annotated[bool, typer.Option(
         "--verbose", "-v", help="A line per finished evaluation with its labels and "

@@ -8,7 +8,8 @@ colour and marker together, never by colour alone (the first legend parameter se
 style, the next colour and marker; with one parameter all three change; colours from
 Okabe and Ito's colour-blind-safe PALETTE), legends use the paper's names (``1st order
 Pade inverse, k = 5``), lines that coincide to within COINCIDE of a panel's range are
-named in a note, and ``[[plot.mark]]`` entries mark values (Figure 8's x_ss). The format is the file's suffix.
+named in a note, and ``[[plot.mark]]`` entries mark values (Figure 8's x_ss). The format
+is the file's suffix.
 """
 
 from __future__ import annotations

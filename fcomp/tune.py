@@ -321,7 +321,8 @@ def tune(
     merged = table
     if previous is not None:  # the same search: its other cells are kept, in their order
         kept = previous[~previous["run_hash"].isin(table["run_hash"])]
-        merged = pd.concat([kept, table], ignore_index=True)
+        if len(kept):
+            merged = pd.concat([kept, table], ignore_index=True)
     store.write_table(target / TUNED_FILE, merged, {**meta, "provenance": provenance()})
     n_eval = sum(len(m) for m in memo)
     return TuneSummary(target, table, n_eval, ran, rounds, time.perf_counter() - start, meta,
