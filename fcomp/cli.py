@@ -184,6 +184,9 @@ def _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, onl
         exp = select(whole, selection)
         checks = check_runs(exp.runs, check_step, check_conditioning)
         if dry_run:
+            from fcomp.backends import effective_jobs
+
+            effective_jobs(jobs)  # a --jobs the sweep would refuse is refused here too
             states = plan(exp.runs, out / exp.name, force, timeseries).states()
             typer.echo(listing(exp, states, str(out / exp.name), len(whole.runs)))
             if checks:

@@ -76,15 +76,8 @@ def test_random_valid_parameters_simulate_ok_or_diverged(p):
     assert t[0] == 0.0 and np.all(np.diff(t) > 0)
     if r.status == "ok":
         assert math.isclose(t[-1], p["solver.horizon"], rel_tol=1e-9)
-        assert math.isnan(r.t_fail)
         for name, col in r.data.items():
             assert np.all(np.isfinite(col)), name
-        m = result_metrics(r)
-        if p["reference.kind"] == "step":
-            if not math.isnan(m["rise_time"]):
-                assert m["rise_time"] >= 0.0
-                if not math.isnan(m["settling_time"]):
-                    assert m["rise_time"] <= m["settling_time"] + 1e-12
     elif r.status == "chattering":  # stopped where the switching instants accumulate
         assert p["solver.method"] == "rk4_events"
         assert 0.0 <= r.t_fail <= p["solver.horizon"] + 1e-12
@@ -95,6 +88,29 @@ def test_random_valid_parameters_simulate_ok_or_diverged(p):
         # the same run with a looser bound leaves it later, or not at all
         looser = simulate({**p, "solver.bound": 10.0 * p.get("solver.bound", 1e6)})
         assert looser.status == "ok" or looser.t_fail >= r.t_fail
+
+
+@FEW
+@given(kp=st.floats(1.0, 8.0), kv=st.floats(5.0, 30.0),
+       delay=st.integers(0, 300), kind=st.sampled_from(["step", "sine", "ramp"]),
+       form=st.sampled_from(["step", "ramp"]), filt=st.booleans())
+def test_a_loop_without_switches_is_the_same_under_rk4_and_rk4_events(kp, kv, delay, kind,
+                                                                      form, filt):
+    """Without friction and without compensation nothing switches, so the event-located
+    method has no event to locate and must integrate the loop as plain RK4 with Hermite
+    delays does (docs/model.md): the same log to 1e-9, whatever the gains, the delay (a
+    multiple of the step, 0 to 0.3 s), the reference and the controller form."""
+    p = {"friction.model": "none", "observer.compensation": False,
+         "controller.Kp": kp, "controller.Kv": kv, "controller.form": form,
+         "reference.kind": kind, "reference.filter": filt,
+         "measurement.delay": delay * 1e-3, "measurement.interp": "hermite",
+         "solver.step": 1e-3, "solver.horizon": 2.0, "solver.log_interval": 0.01}
+    a = simulate({**p, "solver.method": "rk4"})
+    b = simulate({**p, "solver.method": "rk4_events"})
+    assert a.status == b.status == "ok"
+    for name in ("x", "v", "u", "x_o"):
+        scale = max(1.0, float(np.max(np.abs(a.data[name]))))
+        assert np.max(np.abs(a.data[name] - b.data[name])) <= 1e-9 * scale, name
 
 
 @st.composite

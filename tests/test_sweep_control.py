@@ -195,8 +195,9 @@ def test_jobs_read_as_joblib_reads_n_jobs():
     assert effective_jobs(-2) == max(1, joblib.cpu_count() - 1)
     with pytest.raises(ParameterError, match="--jobs"):
         effective_jobs(0)
+    # a dry run needs no workers, but says that the sweep it lists would refuse --jobs 0
     res = runner.invoke(app, ["sweep", "table3", "--jobs", "0", "--dry-run"])
-    assert res.exit_code in (0, 2)  # a dry run needs no workers
+    assert res.exit_code == 2 and "--jobs: 0 is not a number of workers" in res.output
 
 
 def test_summary_says_where_the_runs_ran(small_config, tmp_path):
