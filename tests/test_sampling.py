@@ -141,7 +141,9 @@ def test_report_of_a_sampled_sweep(tmp_path):
     assert res.exit_code == 0, res.output
     res = runner.invoke(app, ["report", str(tmp_path / "o"), "--format", "markdown"])
     assert res.exit_code == 0 and "median [5 %, 95 %]" in res.output
-    assert "| k=1 | 0.1 | 4 |" in res.output, res.output
+    # 4 runs per cell, marked as too few for the 5 % / 95 % quantiles to be estimates
+    assert "| k=1 | 0.1 | 4° |" in res.output, res.output
+    assert "° fewer than 20 runs (2 of 2 cells)" in res.output
 
 
 def test_the_example_of_docs_configs_loads():
