@@ -62,7 +62,8 @@ from fcomp.blocks.delay import history_locate, history_value
 from fcomp.registry import DELAY_INTERP
 from fcomp.blocks.friction import (LUGRE, can_stick, held_level, lugre_bristle_exact,
                                    mode_friction, static_level)
-from fcomp.blocks.observer import DEADBAND, SGN, TANH, compensation_sign, g_prime, g_value
+from fcomp.blocks.observer import (DEADBAND, SGN, TANH, compensation_estimate,
+                                   compensation_sign, g_prime, g_value)
 from fcomp.blocks.predictor import EXACT, NONE as NONE_PREDICTOR, predict_velocity, predictor_rate
 from fcomp.blocks.reference import next_edge
 from fcomp.jit import njit
@@ -619,7 +620,9 @@ def simulate_events_kernel(p, y0, log, stop):
                         y = _at_rest(y)
                         u_test = u_now
                         if exact and p.observer_compensation:  # at rest, s = sgn(0) = 0
-                            u_test = u_now - M * sig[5] * s
+                            # the compensation as u holds it (clipped with
+                            # observer.bound_on = "compensation")
+                            u_test = u_now - M * compensation_estimate(p, sig[5]) * s
                         d = 0.0 if abs(u_test) <= static_level(p, Fc) else _sign(u_test)
                     elif stick_model:  # break-away, the way the applied force pushes
                         d = _sign(u_now)
