@@ -640,6 +640,36 @@ def params_cmd(
         _fail(str(exc))
 
 
+@app.command("info")
+def info_cmd(
+    file: Annotated[Path, typer.Argument(
+        metavar="FILE", help="A result file: metrics.parquet, table.parquet, a tuning "
+                             "result, a time series (.parquet or .mat).",
+        show_default=False)],
+    width: Annotated[Optional[int], typer.Option(
+        help="The width to fit (default: the terminal's, $COLUMNS, else 100); 0 for no "
+             "limit.")] = None,
+) -> None:
+    """Print what a result file is (its config, paper table, runs, columns) and what made
+    it: the provenance record (fcomp and library versions, commit, date, host, OS, CPU,
+    command).
+
+    Example: fcomp info results/table3/metrics.parquet
+    """
+    import shutil
+
+    from fcomp.errors import ParameterError
+    from fcomp.info import describe
+
+    if width is None:
+        width = shutil.get_terminal_size((100, 24)).columns
+    try:
+        text = describe(file, width or None)
+    except ParameterError as exc:
+        _fail(str(exc).splitlines()[0])
+    typer.echo(text, nl=False)
+
+
 @app.command("configs")
 def configs_cmd() -> None:
     """List the configs shipped with fcomp: their names (for sweep, run and plot) and

@@ -1,16 +1,19 @@
 """Provenance: what made a result file, stored in the schema metadata of every Parquet file
 fcomp writes (metrics.parquet, table.parquet, time series) beside the config's text.
 
-The record names the fcomp version, the git commit of the fcomp source tree (when fcomp
-runs from a git checkout; ``+dirty`` when the package's code has uncommitted changes),
-the date (UTC), the host, the Python, numba and NumPy versions and the command line (the
-program by its name only, not its path). Versions are read from the installed distributions' metadata, so
-that no heavy module is imported for them.
+The record (:data:`KEYS`) names the fcomp version, the git commit of the fcomp source tree
+(when fcomp runs from a git checkout; ``+dirty`` when the package's code has uncommitted
+changes), the date (UTC), the host, its operating system and CPU, the versions of Python
+and of the libraries that compute or store the numbers (numba, llvmlite, NumPy, SciPy,
+pandas, pyarrow) and the command line (the program by its name only, not its path).
+Versions are read from the installed distributions' metadata, so that no heavy module is
+imported for them. ``fcomp info FILE`` prints the record of a file (fcomp.info).
 """
 
 from __future__ import annotations
 
 import datetime
+import os
 import platform
 import shlex
 import subprocess
@@ -50,6 +53,37 @@ def git_commit(source: Path | None = None) -> str | None:
     return commit + ("+dirty" if dirty.stdout.strip() else "")
 
 
+def cpu_name() -> str:
+    """The processor's model as the operating system names it ("AMD EPYC 7B13"; Linux:
+    /proc/cpuinfo, macOS: sysctl, Windows: platform.processor()), else the machine type
+    (x86_64, arm64)."""
+    name = ""
+    try:
+        if sys.platform.startswith("linux"):
+            with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
+                for line in fh:
+                    key, _, value = line.partition(":")
+                    # x86: "model name"; some ARM kernels: "Hardware" or "Processor"
+                    if key.strip() in ("model name", "Hardware", "Processor") and value.strip():
+                        name = value.strip()
+                        break
+        elif sys.platform == "darwin":
+            name = subprocess.run(["sysctl", "-n", "machdep.cpu.brand_string"],
+                                  capture_output=True, text=True, timeout=10).stdout.strip()
+        else:
+            name = platform.processor()
+    except (OSError, subprocess.SubprocessError):
+        name = ""
+    return " ".join(name.split()) or platform.machine() or "unknown"
+
+
+#: The libraries whose versions the record holds, by distribution name.
+LIBRARIES = ("numba", "llvmlite", "numpy", "scipy", "pandas", "pyarrow")
+#: The keys of a provenance record, in the order :func:`provenance` gives them.
+KEYS = ("fcomp", "git_commit", "host", "os", "cpu", "cpus", "python", *LIBRARIES, "date",
+        "command")
+
+
 @lru_cache(maxsize=None)
 def _fixed() -> dict[str, Any]:
     """The parts that do not change while a process runs."""
@@ -57,9 +91,11 @@ def _fixed() -> dict[str, Any]:
         "fcomp": _version("fcomp"),
         "git_commit": git_commit(),
         "host": platform.node(),
+        "os": platform.platform(),  # Linux-6.1.0-18-amd64-x86_64-with-glibc2.36
+        "cpu": cpu_name(),
+        "cpus": os.cpu_count(),  # logical processors
         "python": platform.python_version(),
-        "numba": _version("numba"),
-        "numpy": _version("numpy"),
+        **{lib: _version(lib) for lib in LIBRARIES},
     }
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import platform
 import stat
 import subprocess
 from importlib import metadata
@@ -23,7 +24,8 @@ from fcomp.runner import sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
-PROVENANCE = {"fcomp", "git_commit", "date", "host", "python", "numba", "numpy", "command"}
+PROVENANCE = {"fcomp", "git_commit", "date", "host", "os", "cpu", "cpus", "python", "numba",
+              "llvmlite", "numpy", "scipy", "pandas", "pyarrow", "command"}
 
 
 @pytest.fixture
@@ -53,14 +55,40 @@ def test_provenance_is_in_every_file(small_config, tmp_path):
     for path in (s.out / "metrics.parquet", s.out / "table.parquet", series):
         prov = _meta(path)["provenance"]
         assert PROVENANCE <= set(prov), path
-        assert prov["numba"] == metadata.version("numba")
-        assert prov["numpy"] == metadata.version("numpy")
-        assert prov["fcomp"] == metadata.version("fcomp")
+        for lib in ("numba", "llvmlite", "numpy", "scipy", "pandas", "pyarrow", "fcomp"):
+            assert prov[lib] == metadata.version(lib), (path, lib)
+        assert prov["os"] == platform.platform() and prov["cpus"] == os.cpu_count()
+        assert prov["cpu"]
     assert 'name = "small"' in _meta(s.out / "metrics.parquet")["config"]
     head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
                           text=True)
     if head.returncode == 0:  # run from a git checkout
         assert prov["git_commit"].startswith(head.stdout.strip())
+
+
+def test_tuning_and_robustness_files_carry_the_same_record(small_config, tmp_path):
+    """A tuned.parquet and the tables of a sampled sweep hold the record a sweep's tables
+    hold: the same keys, the same versions, host and CPU."""
+    from fcomp.selection import select
+    from fcomp.tune import TuneSpec, tune
+
+    exp = select(config.load(small_config), {"case": ["pade1"], "observer.k": [1],
+                                             "measurement.delay": [0.1]})
+    s = tune(exp, TuneSpec("predictor.N", 1.0, 100.0, log=True, grid=3, maxiter=2),
+             tmp_path / "tune", jobs=1)
+    sampled = tmp_path / "s.toml"
+    sampled.write_text('name = "s"\n[base]\n"solver.step" = 1e-3\n"solver.horizon" = 1.0\n'
+                       '[[sweep]]\n"friction.Fc" = { uniform = [3.0, 5.0] }\n'
+                       'samples = 2\nseed = 7\n')
+    r = sweep(config.load(sampled), tmp_path / "robust", backend="sequential")
+    plain = sweep(config.load(small_config), tmp_path / "plain", backend="sequential")
+    records = [_meta(p)["provenance"] for p in (s.out / "tuned.parquet",
+               r.out / "metrics.parquet", r.out / "table.parquet",
+               plain.out / "metrics.parquet")]
+    assert _meta(r.out / "metrics.parquet")["sampled"] is True
+    assert {frozenset(rec) for rec in records} == {frozenset(PROVENANCE)}
+    lasting = [{k: v for k, v in rec.items() if k not in ("date", "command")} for rec in records]
+    assert all(rec == lasting[0] for rec in lasting)
 
 
 def test_parameters_that_do_not_act_are_missing(small_config, tmp_path):

@@ -192,3 +192,76 @@ def test_citation_cites_fcomp_and_the_paper_by_its_title():
     assert re.findall(r"^\s*version: (\S+)$", text, re.M) == [version, version]
     assert f'title: "{PAPER_TITLE}"' in text and "type: article" in text
     assert f'"{PAPER_TITLE}"' in " ".join((ROOT / "README.md").read_text().split())
+
+
+# --- fcomp info FILE ---------------------------------------------------------------------
+
+def _info(path, width="0"):
+    return runner.invoke(app, ["info", str(path), "--width", width])
+
+
+def test_info_says_what_a_result_file_is_and_what_made_it(small_config, tmp_path):
+    """The small config: 2 + 2 x 2 x 2 = 10 runs (tests/conftest.py); its table has 3 rows
+    (no_friction; exact and pade1 at k = 1 and 5 would be 5: rows are case by observer.k)."""
+    from importlib import metadata
+
+    import pandas as pd
+
+    out = tmp_path / "res"
+    res = runner.invoke(app, ["sweep", str(small_config), "--out", str(out), "-q",
+                              "--timeseries"])
+    assert res.exit_code == 0, res.output
+    res = _info(out / "small" / "metrics.parquet")
+    assert res.exit_code == 0, res.output
+    lines = res.output.splitlines()
+    assert lines[0] == f"{out / 'small' / 'metrics.parquet'}: a sweep's metrics, one row per run " \
+                       "(fcomp sweep)"
+    rows = {line.split()[0]: line.split(None, 1)[1] for line in lines[1:]}
+    assert rows["config"] == "small (the paper's Table 2)"
+    assert rows["runs"] == "10 (10 ok)"
+    assert rows["columns"].split(":")[0] == str(len(pd.read_parquet(
+        out / "small" / "metrics.parquet").columns))
+    assert "observer (g, k," in rows["columns"] and "measurement (delay," in rows["columns"]
+    assert rows["scipy"] == metadata.version("scipy")
+    assert rows["pyarrow"] == metadata.version("pyarrow")
+    assert "not recorded" not in rows
+    res = _info(out / "small" / "table.parquet")
+    assert res.exit_code == 0 and "a sweep's table in the paper's layout" in res.output
+    assert "rows 5 (case, observer.k by measurement.delay)" in " ".join(res.output.split())
+    series = next((out / "small" / "timeseries").glob("*.parquet"))
+    res = _info(series)
+    assert res.exit_code == 0 and "a run's time series" in res.output
+    assert "samples 4001, t = 0 to 4 s" in " ".join(res.output.split())  # 4 s at 1 ms
+
+
+def test_info_of_committed_results_that_predate_the_record():
+    """results/table3 was swept before the record named the OS and CPU; the committed
+    tuning results before tuned.parquet had a record: each says so rather than guessing."""
+    res = _info(ROOT / "results" / "table3" / "metrics.parquet")
+    assert res.exit_code == 0, res.output
+    assert "runs 42 (42 ok)" in " ".join(res.output.split())  # Table 3: 14 rows x 3 delays
+    assert "(the paper's Table 3)" in res.output
+    res = _info(ROOT / "results" / "studies" / "tune" / "printed-table3-iae.parquet", "100")
+    assert res.exit_code == 0, res.output
+    assert "a tuning result, one row per cell (fcomp tune)" in " ".join(res.output.split())
+    assert "search predictor.N in [0.1, 1000] (log), objective iae" in " ".join(res.output.split())
+    assert "provenance  none recorded" in res.output
+    assert max(map(len, res.output.splitlines())) <= 100
+
+
+def test_info_refuses_a_file_that_is_not_fcomps_in_one_line(tmp_path):
+    import pandas as pd
+
+    pd.DataFrame({"a": [1.0]}).to_parquet(tmp_path / "other.parquet")
+    (tmp_path / "notes.txt").write_text("not a table\n")
+    (tmp_path / "responses").mkdir()
+    pd.DataFrame({"x": [1.0]}).to_parquet(tmp_path / "responses" / "abc.parquet")
+    for path, needle in [(tmp_path / "other.parquet", "not an fcomp result"),
+                         (tmp_path / "notes.txt", "not a readable Parquet file"),
+                         (tmp_path / "missing.parquet", "no such file"),
+                         (tmp_path, "a directory"),
+                         (tmp_path / "responses" / "abc.parquet", "not a result file")]:
+        res = _info(path)
+        assert res.exit_code == 2, (path, res.output)
+        assert res.output.count("\n") == 1 and needle in res.output, res.output
+        assert res.output.startswith(f"fcomp: {path}") and "Traceback" not in res.output
