@@ -559,6 +559,48 @@ def plot_cmd(
     typer.echo(f"wrote {path}")
 
 
+@app.command("show")
+def show_cmd(
+    results: Annotated[Path, typer.Argument(
+        metavar="RESULTS/NAME", help="A sweep's results directory (with metrics.parquet and "
+                                     "responses/).", show_default=False)],
+    only: Annotated[list[str], typer.Option(
+        "--only", metavar="KEY=VALUE",
+        help="Only the runs with this case, axis or parameter value; repeatable (one key "
+             "twice: either value).")] = [],
+    signals: Annotated[str, typer.Option(
+        metavar="S1,S2", help="The signals, a panel each: x, e and r are in every stored "
+                              "response; u, a_hat, v, ... when the sweep kept --timeseries.")
+                       ] = "x,e",
+    out: Annotated[Optional[Path], typer.Option(
+        help="Figure file (.png, .pdf or .svg); default RESULTS/NAME/show-<signals>.png.",
+        show_default=False)] = None,
+    t_max: Annotated[Optional[float], typer.Option(
+        "--t-max", metavar="SECONDS", help="End the time axis here (default: the slowest "
+                                           "run's transient and as long again).",
+        show_default=False)] = None,
+) -> None:
+    """Overlay the stored responses of a sweep's runs (those --only selects, up to 12), a
+    panel per signal, read from RESULTS/NAME without simulating again.
+
+    Example: fcomp show tmp/table2 --only case=heun --only measurement.delay=0.2
+    --signals x,e --out tmp/heun.png
+    """
+    from fcomp.errors import ParameterError
+    from fcomp.overrides import parse_only
+    from fcomp.show import parse_signals, show_figure
+
+    if t_max is not None and not t_max > 0:
+        _fail(f"--t-max: must be positive (got {t_max:g})")
+    try:
+        path = show_figure(results, out, parse_only(only), parse_signals(signals), t_max)
+    except ParameterError as exc:
+        _fail(str(exc))
+    except (OSError, ValueError) as exc:
+        _fail(f"cannot write the figure: {exc}")
+    typer.echo(f"wrote {path}")
+
+
 @app.command("clean")
 def clean_cmd(
     results: Annotated[Path, typer.Argument(

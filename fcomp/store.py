@@ -391,6 +391,16 @@ def read_response(out: Path, run_hash: str) -> dict[str, np.ndarray] | None:
     return {name: table.column(name).to_numpy() for name in table.column_names}
 
 
+def read_timeseries(out: Path, run_hash: str) -> dict[str, np.ndarray] | None:
+    """A stored time series (``fcomp sweep --timeseries``) as arrays, its run_hash column
+    left out, or None if it is missing or unreadable."""
+    table = _read(out / "timeseries" / f"{run_hash}.parquet")
+    if table is None:
+        return None
+    return {name: table.column(name).to_numpy() for name in table.column_names
+            if name != "run_hash"}
+
+
 def write_timeseries(out: Path, run_hash: str, data: dict[str, Any],
                      meta: dict[str, Any] | None = None) -> None:
     """One run's time series as ``timeseries/<hash>.parquet``, with a run_hash column so

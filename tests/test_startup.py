@@ -19,7 +19,7 @@ from fcomp.registry import BACKENDS, REPORT_FORMATS
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
-COMMANDS = ("sweep", "run", "report", "check", "plot", "configs", "clean", "info")
+COMMANDS = ("sweep", "run", "report", "check", "plot", "configs", "clean", "info", "show")
 
 
 def _modules_after(code: str) -> set[str]:

@@ -9,6 +9,8 @@ import json
 import tomllib
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
@@ -265,3 +267,91 @@ def test_info_refuses_a_file_that_is_not_fcomps_in_one_line(tmp_path):
         assert res.exit_code == 2, (path, res.output)
         assert res.output.count("\n") == 1 and needle in res.output, res.output
         assert res.output.startswith(f"fcomp: {path}") and "Traceback" not in res.output
+
+
+# --- fcomp show RESULTS/NAME ---------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory):
+    """The small config swept twice: with the default responses (and the time series of
+    the pade1 runs), and with --no-responses."""
+    from conftest import SMALL
+
+    root = tmp_path_factory.mktemp("show")
+    path = root / "small.toml"
+    path.write_text(SMALL)
+    for args in (["--out", str(root / "kept")],
+                 ["--out", str(root / "kept"), "--only", "case=pade1", "--timeseries"],
+                 ["--out", str(root / "none"), "--no-responses"]):
+        res = runner.invoke(app, ["sweep", str(path), "-q", *args])
+        assert res.exit_code == 0, res.output
+    return root
+
+
+def test_show_overlays_the_stored_responses_without_simulating(swept, tmp_path, monkeypatch):
+    import sys
+
+    from fcomp import store
+    from fcomp.show import build_show_figure
+
+    def no_simulation(*args, **kwargs):
+        raise AssertionError("fcomp show simulated")
+
+    monkeypatch.setattr(sys.modules["fcomp.simulate"], "simulate", no_simulation)
+    monkeypatch.setattr("fcomp.task.simulate", no_simulation)
+    target = swept / "kept" / "small"
+    out = tmp_path / "exact.png"
+    res = runner.invoke(app, ["show", str(target), "--only", "case=exact", "--only",
+                              "observer.k=5", "--signals", "x,e", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert res.output == f"wrote {out}\n" and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    fig = build_show_figure(target, {"case": ["exact"], "observer.k": [5]}, ("x", "e"),
+                            t_max=4.0)
+    x_panel, e_panel = fig.axes[:2]
+    assert x_panel.get_ylabel() == "x [m]" and e_panel.get_ylabel() == "e [m/s^2]"
+    # the two delays of the small config, and the reference
+    assert [line.get_label() for line in x_panel.lines] == ["T_d = 0.1", "T_d = 0.2",
+                                                           "reference r"]
+    df = pd.read_parquet(target / "metrics.parquet")
+    hashes = df[(df["case"] == "exact") & (df["observer.k"] == 5)]["run_hash"]
+    for line, h in zip(x_panel.lines, hashes):
+        response = store.read_response(target, h)
+        np.testing.assert_array_equal(line.get_ydata(), response["x"][response["t"] <= 4.0])
+        assert line.get_ydata()[0] == 0.0  # plant.x0 = 0
+    assert set(x_panel.lines[-1].get_ydata()) == {1.0}  # the unit step of Table 1
+    assert fig._suptitle.get_text().endswith("exactly known v(t), k = 5")  # paper.CASE_LABELS
+
+
+def test_show_reads_every_signal_of_a_kept_time_series(swept, tmp_path):
+    from fcomp.show import build_show_figure
+
+    target = swept / "kept" / "small"
+    fig = build_show_figure(target, {"case": ["pade1"]}, ("x", "u", "a_hat"))
+    assert [ax.get_ylabel() for ax in fig.axes[:3]] == ["x [m]", "u [N]", "a_hat [m/s^2]"]
+    assert len(fig.axes[1].lines) == 4  # pade1: k = 1, 5 x T_d = 0.1, 0.2
+    assert all(line.get_ydata()[0] == 0.0 for line in fig.axes[2].lines)  # observer.a_hat0
+    res = runner.invoke(app, ["show", str(target), "--only", "case=pade1", "--signals",
+                              "u,a_hat", "--out", str(tmp_path / "u.png")])
+    assert res.exit_code == 0, res.output
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--only", "case=exact", "--signals", "u"], "fcomp sweep --timeseries keeps every signal"),
+    (["--signals", "a_hatt"], "unknown signal 'a_hatt' (did you mean: a_hat"),
+    (["--only", "case=heun"], "values of case: no_friction, exact, pade1"),
+    (["--out", "fig.jpg"], "allowed: .png, .pdf, .svg"),
+])
+def test_show_errors_are_one_line(swept, args, needle):
+    res = runner.invoke(app, ["show", str(swept / "kept" / "small"), *args])
+    assert res.exit_code == 2, res.output
+    assert needle in res.output and res.output.count("\n") == 1 and "Traceback" not in res.output
+
+
+def test_show_says_when_no_response_was_kept(swept, monkeypatch):
+    res = runner.invoke(app, ["show", str(swept / "none" / "small"), "--only", "case=exact"])
+    assert res.exit_code == 2 and res.output.count("\n") == 1
+    assert "no stored response of the 4 selected runs" in res.output
+    assert "--no-responses" in res.output
+    monkeypatch.setattr("fcomp.show.MAX_RUNS", 3)
+    res = runner.invoke(app, ["show", str(swept / "kept" / "small")])
+    assert res.exit_code == 2 and "the selection holds 10 runs; at most 3" in res.output
