@@ -26,7 +26,7 @@ from typing import Annotated, Literal, Optional
 import typer
 
 import fcomp
-from fcomp.registry import BACKENDS, METRIC_NAMES, REPORT_FORMATS
+from fcomp.registry import BACKENDS, FIGURE_STYLES, METRIC_NAMES, REPORT_FORMATS
 
 app = typer.Typer(
     help="Simulate, sweep and reproduce adaptive friction compensation with measurement delay.",
@@ -40,6 +40,8 @@ app = typer.Typer(
 Backend = Literal[BACKENDS]
 ReportFormat = Literal[REPORT_FORMATS]
 Metric = Literal[METRIC_NAMES]
+FigureStyle = Literal[FIGURE_STYLES]
+STYLE_HELP = "Figure style: screen, or paper for a column-width figure (3.5 in) at 300 dpi."
 CONFIG_HELP = "Experiment config: a TOML file, or the name of a shipped one (fcomp configs)."
 
 
@@ -403,6 +405,7 @@ def run(
         show_default=False)] = None,
     whole: Annotated[bool, typer.Option(
         "--whole", help="--plot: the whole horizon on the time axis.")] = False,
+    style: Annotated[FigureStyle, typer.Option(help="--plot: " + STYLE_HELP)] = "screen",
     timeseries: Annotated[Optional[Path], typer.Option(
         help="Save the time series (.parquet, .csv, or .mat for MATLAB).")] = None,
 ) -> None:
@@ -423,8 +426,9 @@ def run(
         _fail("--t-max and --whole: choose one")
     if t_max is not None and not t_max > 0:
         _fail(f"--t-max: must be positive (got {t_max:g})")
-    if plot is None and (t_max is not None or whole):
-        _fail(f"{'--whole' if whole else '--t-max'}: shapes the figure of --plot; give --plot")
+    if plot is None and (t_max is not None or whole or style != "screen"):
+        option = "--whole" if whole else "--t-max" if t_max is not None else "--style"
+        _fail(f"{option}: shapes the figure of --plot; give --plot")
     try:
         sets = parse_sets(set_)
         params, conventions = cfg.single(config, sets, case)
@@ -452,7 +456,7 @@ def run(
                              units={name: unit for name, (_, unit) in LOG_MEANING.items()})
             if plot is not None:
                 run_figure(result, plot, title, conventions,
-                           math.inf if whole else t_max)
+                           math.inf if whole else t_max, style)
         except ParameterError as exc:  # OutputError: the file and the OS's reason
             _fail(str(exc))
         except (OSError, ValueError) as exc:
@@ -493,6 +497,7 @@ def plot_cmd(
         "--only", metavar="KEY=VALUE", help="Results: only the runs with this value; repeatable.")] = [],
     logy: Annotated[bool, typer.Option(
         "--logy", help="Results: the metric on a log scale (a heat map's colours too).")] = False,
+    style: Annotated[FigureStyle, typer.Option(help=STYLE_HELP)] = "screen",
 ) -> None:
     """Draw a figure: a plot config's runs (the paper's Figures 6-9), or a metric of a
     finished sweep against its parameters, without simulating again.
@@ -522,7 +527,7 @@ def plot_cmd(
         try:
             default = (tuned.parent / "tuned.png" if tuned.name == TUNED_FILE
                        else tuned.with_suffix(".png"))
-            path = tuning_figure(tuned, out or default)
+            path = tuning_figure(tuned, out or default, style)
         except ParameterError as exc:
             _fail(str(exc))
         except (OSError, ValueError) as exc:
@@ -540,7 +545,7 @@ def plot_cmd(
             chosen = parse_only(only)
             df = only_rows(df, chosen)
             path = metric_figure(df, meta, metric, x, out or where / f"{metric}-{x}.png",
-                                 hue=hue, y=y, logy=logy, only=chosen)
+                                 hue=hue, y=y, logy=logy, only=chosen, style=style)
         else:
             from fcomp import config as cfg
             from fcomp.plot import figure
@@ -551,7 +556,7 @@ def plot_cmd(
                     _fail(f"{option}: draws a sweep's results; {source} is not a results "
                           "directory (RESULTS/NAME with a metrics.parquet)")
             exp = cfg.load(source)
-            path = figure(exp, out or Path("results") / f"{exp.name}.png")
+            path = figure(exp, out or Path("results") / f"{exp.name}.png", style)
     except ParameterError as exc:
         _fail(str(exc))
     except (OSError, ValueError) as exc:
@@ -579,6 +584,7 @@ def show_cmd(
         "--t-max", metavar="SECONDS", help="End the time axis here (default: the slowest "
                                            "run's transient and as long again).",
         show_default=False)] = None,
+    style: Annotated[FigureStyle, typer.Option(help=STYLE_HELP)] = "screen",
 ) -> None:
     """Overlay the stored responses of a sweep's runs (those --only selects, up to 12), a
     panel per signal, read from RESULTS/NAME without simulating again.
@@ -593,7 +599,8 @@ def show_cmd(
     if t_max is not None and not t_max > 0:
         _fail(f"--t-max: must be positive (got {t_max:g})")
     try:
-        path = show_figure(results, out, parse_only(only), parse_signals(signals), t_max)
+        path = show_figure(results, out, parse_only(only), parse_signals(signals), t_max,
+                           style)
     except ParameterError as exc:
         _fail(str(exc))
     except (OSError, ValueError) as exc:

@@ -24,6 +24,7 @@ import numpy as np
 from fcomp import store
 from fcomp.config import Experiment
 from fcomp.errors import ParameterError
+from fcomp.figstyle import check_style
 from fcomp.paper import CASE_LABELS, PREDICTOR_LABELS
 from fcomp.table import CASE
 
@@ -163,14 +164,16 @@ def coinciding(lines: list[tuple[str, np.ndarray]], fraction: float = COINCIDE) 
     return [g for g in out.values() if len(g) > 1]
 
 
-def figure(exp: Experiment, out: str | Path) -> Path:
-    """Simulate the runs of ``exp`` and save its plot at ``out`` (PNG, PDF or SVG)."""
+def figure(exp: Experiment, out: str | Path, style: str = "screen") -> Path:
+    """Simulate the runs of ``exp`` and save its plot at ``out`` (PNG, PDF or SVG) in
+    ``style`` (fcomp.figstyle)."""
     from matplotlib.figure import Figure
 
     from fcomp.simulate import simulate
 
     check_panels(exp)
     check_figure_path(Path(out))
+    check_style(style)
     spec = exp.spec.plot
     fig = Figure(figsize=(7.5, 2.7 * len(spec.panels)), layout="constrained")
     axes = fig.subplots(len(spec.panels), 1, squeeze=False, sharex=True)[:, 0]
@@ -178,18 +181,18 @@ def figure(exp: Experiment, out: str | Path) -> Path:
     styles = _styles(exp.runs, names)
     drawn: dict[str, list[tuple[str, np.ndarray]]] = {p: [] for p in spec.panels}
     first = None
-    for run, style in zip(exp.runs, styles):
+    for run, line in zip(exp.runs, styles):
         result = simulate(run.params)
         first = first or result
         keep = _keep(result.t, spec.t_max)
         label = ", ".join(value_label(n, _param(run, n)) for n in names) or None
         for ax, name in zip(axes, spec.panels):
             y = _series(result, name)[keep]
-            ax.plot(result.t[keep], y, label=label, **style)
+            ax.plot(result.t[keep], y, label=label, **line)
             drawn[name].append((label or "", y))
         for mark in spec.mark:
             if all(run.labels.get(k) == v for k, v in mark.where.items()):
-                _mark(axes[list(spec.panels).index(mark.panel)], result, mark, style["color"])
+                _mark(axes[list(spec.panels).index(mark.panel)], result, mark, line["color"])
     if "x" in spec.panels and first is not None:
         keep = _keep(first.t, spec.t_max)
         axes[list(spec.panels).index("x")].plot(first.t[keep], first["r"][keep], color="k",
@@ -206,7 +209,7 @@ def figure(exp: Experiment, out: str | Path) -> Path:
     axes[-1].set_xlabel("t [s]")
     if spec.title:
         fig.suptitle(spec.title, fontsize=10)
-    return _save(fig, out)
+    return _save(fig, out, style)
 
 
 def _and(names: list[str]) -> str:
@@ -226,11 +229,16 @@ def _mark(ax, result, mark, color: str) -> None:
                     ha="right", fontsize=8, color=color)
 
 
-def _save(fig, out: str | Path) -> Path:
+def _save(fig, out: str | Path, style: str = "screen") -> Path:
+    """Save ``fig`` at ``out`` in ``style`` (fcomp.figstyle: screen, or paper for a
+    column-width figure at 300 dpi)."""
+    from fcomp import figstyle
+
     out = Path(out)
+    figstyle.apply(fig, style)
     with store.atomic_file(out) as fh:  # whole or not at all, even on Ctrl-C
-        fig.savefig(fh, format=out.suffix.lstrip(".").lower() or "png", dpi=110,
-                    metadata=_metadata(out))
+        fig.savefig(fh, format=out.suffix.lstrip(".").lower() or "png",
+                    dpi=figstyle.dpi(style), metadata=_metadata(out))
     return out
 
 
@@ -277,7 +285,7 @@ def run_title(title: str, params) -> str:
 
 
 def run_figure(result, out: str | Path, title: str, conventions=None,
-               t_max: float | None = None) -> Path:
+               t_max: float | None = None, style: str = "screen") -> Path:
     """The figure of one run: position (with the reference and the measured position),
     control force, friction-estimation error and velocity-prediction error over time.
 
@@ -285,13 +293,15 @@ def run_figure(result, out: str | Path, title: str, conventions=None,
     whole horizon). The panel of the measured signal (``conventions.signal``, x by
     default) marks the rise (from its low to its high level, shaded), the settling time
     and the settling band around the final value, as fcomp.metrics measures them under
-    ``conventions`` (default fcomp.params.Metrics()); the title names k, T_d, N."""
+    ``conventions`` (default fcomp.params.Metrics()); the title names k, T_d, N. Saved in
+    ``style`` (fcomp.figstyle)."""
     from matplotlib.figure import Figure
 
     from fcomp.metrics import _first_crossing, result_metrics
     from fcomp.params import Metrics
 
     check_figure_path(Path(out), "--plot")
+    check_style(style)
     conv = conventions if conventions is not None else Metrics()
     metrics = result_metrics(result, conv)
     end = transient_end(result, metrics) if t_max is None else t_max
@@ -301,8 +311,8 @@ def run_figure(result, out: str | Path, title: str, conventions=None,
     t = result.t[keep]
     for ax, (signals, ylabel) in zip(axes, RUN_PANELS):
         for j, name in enumerate(s for s in signals if s != "r"):
-            style = {"color": PALETTE[j], "ls": STYLES[j % 4], "lw": 1.3}
-            ax.plot(t, result[name][keep], label=RUN_LABELS[name], **style)
+            line = {"color": PALETTE[j], "ls": STYLES[j % 4], "lw": 1.3}
+            ax.plot(t, result[name][keep], label=RUN_LABELS[name], **line)
         if "r" in signals:
             ax.plot(t, result["r"][keep], label=RUN_LABELS["r"], color="k", ls="--", lw=0.8)
         if conv.signal in signals and result.status == "ok":
@@ -318,7 +328,7 @@ def run_figure(result, out: str | Path, title: str, conventions=None,
         else f" ({result.status})"
     shown = "" if end >= result.t[-1] else f"; t to {end:.3g} of {result.t[-1]:g} s"
     fig.suptitle(run_title(title, result.params) + status + shown, fontsize=9)
-    return _save(fig, out)
+    return _save(fig, out, style)
 
 
 def _step_marks(ax, result, metrics: dict[str, float], conv, first_crossing) -> None:

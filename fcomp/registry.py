@@ -124,3 +124,6 @@ BACKENDS = ("auto", "loky", "threading", "sequential", "dask")
 
 #: The formats of ``fcomp report`` (fcomp.report).
 REPORT_FORMATS = ("text", "markdown", "csv", "latex")
+
+#: The styles of figures, ``--style`` (fcomp.figstyle), the default first.
+FIGURE_STYLES = ("screen", "paper")

@@ -115,16 +115,20 @@ def _t_end(df) -> float:
 
 
 def show_figure(results: Path, out: Path | None = None, only: dict[str, list[Any]] | None = None,
-                signals: tuple[str, ...] = DEFAULT_SIGNALS, t_max: float | None = None
-                ) -> Path:
+                signals: tuple[str, ...] = DEFAULT_SIGNALS, t_max: float | None = None,
+                style: str = "screen") -> Path:
     """Overlay the stored ``signals`` of the runs of ``results`` (RESULTS/NAME) that
     ``only`` selects; save the figure at ``out`` (default RESULTS/NAME/show-<signals>.png)
-    and return its path. A selection without runs or with more than MAX_RUNS, runs without
-    stored responses, or a signal not stored is a ParameterError saying which and why."""
+    in ``style`` (fcomp.figstyle) and return its path. A selection without runs or with
+    more than MAX_RUNS, runs without stored responses, or a signal not stored is a
+    ParameterError saying which and why."""
+    from fcomp.figstyle import check_style
+
     where = read_metrics(Path(results))[2]
     out = Path(out) if out is not None else where / f"show-{'-'.join(signals)}.png"
     check_figure_path(out)
-    return _save(build_show_figure(results, only, signals, t_max), out)
+    check_style(style)
+    return _save(build_show_figure(results, only, signals, t_max), out, style)
 
 
 def build_show_figure(results: Path, only: dict[str, list[Any]] | None = None,

@@ -123,14 +123,17 @@ def _short_name(column: str) -> str:
 
 def metric_figure(df: pd.DataFrame, meta: dict[str, Any], metric: str, x: str, out: Path,
                   hue: str | None = None, y: str | None = None, logy: bool = False,
-                  only: dict[str, list[Any]] | None = None) -> Path:
+                  only: dict[str, list[Any]] | None = None, style: str = "screen") -> Path:
     """Draw ``metric`` of the runs in ``df`` (a metrics.parquet table) against ``x``: lines
     (one per ``hue`` value and per other varying sweep axis; the legend outside the axes),
     or a heat map over x and ``y``; the metric on a log scale with ``logy`` (a log colour
     scale for a heat map); ``only``, the selection the rows were picked by, goes into the
-    title. Save it at ``out``."""
+    title. Save it at ``out`` in ``style`` (fcomp.figstyle)."""
+    from fcomp.figstyle import check_style
+
     check_figure_path(out)
-    return _save(build_metric_figure(df, meta, metric, x, hue, y, logy, only), out)
+    check_style(style)
+    return _save(build_metric_figure(df, meta, metric, x, hue, y, logy, only), out, style)
 
 
 def build_metric_figure(df: pd.DataFrame, meta: dict[str, Any], metric: str, x: str,

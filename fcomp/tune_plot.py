@@ -17,21 +17,27 @@ from pathlib import Path
 import numpy as np
 
 from fcomp.metrics import METRIC_LABELS
-from fcomp.plot import MARKERS, PALETTE, STYLES
+from fcomp.plot import MARKERS, PALETTE, STYLES, _save, check_figure_path
 from fcomp.sweep_plot import axis_label as param_label
 from fcomp.table import axis_label
 from fcomp.tune_report import STABLE, read_tuned, tuned_cells
 
 
-def tuning_figure(result: str | Path, out: str | Path) -> Path:
-    """Draw the tuning result at ``result`` (tuned.parquet or its directory) as a PNG."""
+def tuning_figure(result: str | Path, out: str | Path, style: str = "screen") -> Path:
+    """Draw the tuning result at ``result`` (tuned.parquet or its directory) at ``out``
+    (.png, .pdf or .svg) in ``style`` (fcomp.figstyle; paper: two columns of panels, not
+    three)."""
     from matplotlib.figure import Figure
 
+    from fcomp.figstyle import check_style
+
+    check_figure_path(Path(out))
+    check_style(style)
     df, meta = read_tuned(result)
     spec = meta["tune"]
     labels = tuned_cells(df, meta)
     rows = list(dict.fromkeys(labels["row"]))
-    ncol = min(3, len(rows))
+    ncol = min(2 if style == "paper" else 3, len(rows))
     nrow = math.ceil(len(rows) / ncol)
     fig = Figure(figsize=(4.2 * ncol, 2.8 * nrow), layout="constrained")
     axes = fig.subplots(nrow, ncol, squeeze=False).ravel()
@@ -73,10 +79,7 @@ def tuning_figure(result: str | Path, out: str | Path) -> Path:
     fig.suptitle(textwrap.fill(f"{meta.get('name')}: {objective} against {param}", 95)
                  + "\nstar: tuned, ring: the config's value, x: diverged or no value, "
                  "dotted: the search's bounds", fontsize=9)
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    return out
+    return _save(fig, out, style)
 
 
 __all__ = ["tuning_figure"]

@@ -220,3 +220,70 @@ def test_tuning_figure_names_objective_and_parameter_with_units(tmp_path):
     svg = out.read_text()
     assert "table3: IAE, integral of |r - x| [m s] against predictor.N (derivative filter " \
         "[rad/s])" in svg
+
+
+# --- --style paper ---------------------------------------------------------------------------
+
+def _png_size(path: Path) -> tuple[int, int]:
+    """Width and height in pixels, from the PNG's IHDR chunk."""
+    data = path.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR"
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+def test_paper_style_is_a_column_wide_at_300_dpi(tmp_path):
+    """A journal column is 3.5 in: 1050 pixels at 300 dpi, 252 pt of PDF page; the screen
+    style stays 7.5 in at 110 dpi (825 pixels)."""
+    args = ["plot", str(RESULTS / "table2"), "--metric", "settling_time", "--x",
+            "measurement.delay", "--hue", "case"]
+    res = runner.invoke(app, [*args, "--out", str(tmp_path / "screen.png")])
+    assert res.exit_code == 0, res.output
+    assert _png_size(tmp_path / "screen.png")[0] == 825
+    res = runner.invoke(app, [*args, "--out", str(tmp_path / "paper.png"), "--style", "paper"])
+    assert res.exit_code == 0, res.output
+    width, height = _png_size(tmp_path / "paper.png")
+    assert width == 1050 and 1.25 * 300 <= height <= 9 * 300
+    res = runner.invoke(app, [*args, "--out", str(tmp_path / "paper.pdf"), "--style", "paper"])
+    assert res.exit_code == 0, res.output
+    box = (tmp_path / "paper.pdf").read_bytes().split(b"/MediaBox [", 1)[1].split(b"]")[0]
+    assert float(box.split()[2]) == 252.0  # 3.5 in x 72 pt
+    res = runner.invoke(app, [*args, "--style", "poster"])
+    assert res.exit_code == 2 and "poster" in res.output
+
+
+def test_paper_style_fonts_and_one_legend_under_the_axes():
+    """Every text between 6 pt (the least journals print) and 8 pt (a caption's size), the
+    legend entries of every panel gathered once under them."""
+    from matplotlib.text import Text
+
+    from fcomp.figstyle import apply
+    from fcomp.sweep_plot import build_metric_figure, read_metrics
+
+    df, meta, _ = read_metrics(RESULTS / "table2")
+    fig = apply(build_metric_figure(df, meta, "settling_time", "measurement.delay", "case"),
+                "paper")
+    assert tuple(fig.get_size_inches())[0] == 3.5
+    sizes = {t.get_fontsize() for t in fig.findobj(Text) if t.get_text()}
+    assert min(sizes) >= 6.0 and max(sizes) <= 8.0, sizes
+    assert len(fig.legends) == 1 and not any(ax.get_legend() for ax in fig.axes)
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    # a line per row of Table 2: 2 without an observer, 6 predictors x k = 1, 5
+    assert len(labels) == len(set(labels)) == 2 + 6 * 2
+
+
+def test_run_plot_and_show_take_the_paper_style(tmp_path, small_config):
+    out = tmp_path / "run.png"
+    res = runner.invoke(app, ["run", "--set", "solver.horizon=2", "--plot", str(out),
+                              "--style", "paper"])
+    assert res.exit_code == 0, res.output
+    width, height = _png_size(out)
+    assert width == 1050 and height >= 4 * 1.25 * 300  # four panels of at least 1.25 in
+    res = runner.invoke(app, ["run", "--set", "solver.horizon=2", "--style", "paper"])
+    assert res.exit_code == 2 and "--style: shapes the figure of --plot" in res.output
+    res = runner.invoke(app, ["sweep", str(small_config), "--out", str(tmp_path), "-q",
+                              "--only", "case=exact"])
+    assert res.exit_code == 0, res.output
+    res = runner.invoke(app, ["show", str(tmp_path / "small"), "--only", "observer.k=5",
+                              "--out", str(tmp_path / "show.png"), "--style", "paper"])
+    assert res.exit_code == 0, res.output
+    assert _png_size(tmp_path / "show.png")[0] == 1050
