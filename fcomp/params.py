@@ -414,6 +414,19 @@ def field_names() -> list[str]:
     return sim + [f"{METRICS_SECTION}.{name}" for name in Metrics.model_fields]
 
 
+def int_field_names() -> set[str]:
+    """Dotted names of the parameters whose values are integers (measurement.seed): their
+    columns hold integers, null where the parameter does not act."""
+    out = set()
+    for section, model in (*((s, i.annotation) for s, i in SimParams.model_fields.items()),
+                           (METRICS_SECTION, Metrics)):
+        for name, info in model.model_fields.items():  # type: ignore[union-attr]
+            kinds = typing.get_args(info.annotation) or (info.annotation,)
+            if int in kinds and bool not in kinds:
+                out.add(f"{section}.{name}")
+    return out
+
+
 def text_field_names() -> set[str]:
     """Dotted names of the parameters whose values are names (their columns hold text)."""
     out = set()

@@ -30,7 +30,8 @@ were. Files are created with the permissions the umask gives, as any other file.
 
 This is the only module that touches pyarrow, and the only one that converts missing
 values: a row handed to it holds None or NaN for a missing number; on disk a missing value
-is null; read back, a missing number is NaN and a missing text None (pandas' convention).
+is null; read back, a missing number is NaN (an integer parameter's <NA>, in its nullable
+Int64 column) and a missing text None (pandas' convention).
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ import pyarrow.parquet as pq
 
 from fcomp.errors import OutputError, ParameterError, RunFileWarning
 from fcomp.outdir import RUN_FOLDERS
-from fcomp.params import text_field_names
+from fcomp.params import int_field_names, text_field_names
 from fcomp.conditioning import CHECK_HASHES
 from fcomp.stepcheck import CHECK_HASH
 
@@ -265,6 +266,9 @@ def _write_bytes(data: bytes, path: Path) -> bytes:
 #: and the parameters that name a model choice (null where they do not act on a run,
 #: fcomp.relevance).
 TEXT_COLUMNS = {"case", "message", "status", "row", "result", *text_field_names()}
+#: Columns of the integer parameters: integers in a merged table (pandas' nullable Int64,
+#: int64 on disk), null where the parameter does not act.
+INT_COLUMNS = int_field_names()
 #: Columns of lists of numbers.
 LIST_COLUMNS = {"predictor.coeffs"}
 #: Columns that differ between two runs of the same simulation: a merged table that
@@ -465,7 +469,8 @@ def read_runs(out: Path, hashes: set[str] | None = None,
 
     Each file is read, turned into Python rows and dropped before the next: a thousand
     one-row Arrow tables held at once cost the driver about 100 MB, their rows about 20 MB
-    (docs/performance.md, section 7). A missing number is NaN in its float column."""
+    (docs/performance.md, section 7). A missing number is NaN in its float column, and
+    <NA> in the Int64 column of an integer parameter (INT_COLUMNS)."""
     files = sorted(run_dir(out).glob(f"*{RUN_SUFFIX}"))
     if hashes is not None:
         files = [f for f in files if f.stem in hashes]
@@ -478,7 +483,9 @@ def read_runs(out: Path, hashes: set[str] | None = None,
         if stored is not None:
             rows.append(stored[1])
             floats.update(fl.name for fl in stored[0] if pa.types.is_floating(fl.type))
-    return pd.DataFrame(rows).astype({name: float for name in floats})
+    df = pd.DataFrame(rows).astype({name: float for name in floats})
+    # a run file types a parameter that does not act (null) as float: back to integers
+    return df.astype({name: "Int64" for name in INT_COLUMNS if name in df.columns})
 
 
 def _plain(df: pd.DataFrame) -> pd.DataFrame:

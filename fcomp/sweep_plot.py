@@ -56,7 +56,8 @@ def axis_label(name: str) -> str:
 
 
 def _missing(value: Any) -> bool:
-    return value is None or (isinstance(value, float) and math.isnan(value))
+    """None, NaN, or pandas' <NA> (an integer parameter that does not act on a run)."""
+    return value is None or value is pd.NA or (isinstance(value, float) and math.isnan(value))
 
 
 def _value_name(column: str, value: Any) -> str:
@@ -95,7 +96,7 @@ def _positions(values: pd.Series) -> tuple[np.ndarray, list[Any] | None]:
     appearance (returned for the tick labels)."""
     numeric = pd.api.types.is_numeric_dtype(values) and not pd.api.types.is_bool_dtype(values)
     if numeric:
-        return values.to_numpy(dtype=float), None
+        return values.to_numpy(dtype=float, na_value=np.nan), None
     cats = list(dict.fromkeys(values))
     return np.array([cats.index(v) for v in values], dtype=float), cats
 

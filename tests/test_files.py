@@ -108,6 +108,21 @@ def test_parameters_that_do_not_act_are_missing(small_config, tmp_path):
     assert schema.field("observer.k").type == "double"
 
 
+def test_integer_parameters_are_stored_as_integers(small_config, tmp_path):
+    """measurement.seed is an int (fcomp.params): int64 in metrics.parquet, its values as
+    swept, and null (still int64) in the runs without noise, where it does not act."""
+    noisy = config.load(small_config, base={"measurement.noise_x": 1e-6},
+                        sweep={"measurement.seed": [1, 2]})
+    s = sweep(noisy, tmp_path / "noisy", backend="sequential")
+    quiet = sweep(config.load(small_config), tmp_path / "quiet", backend="sequential")
+    for out in (s.out, quiet.out):
+        assert pq.read_schema(out / "metrics.parquet").field("measurement.seed").type == "int64"
+    df = pd.read_parquet(s.out / "metrics.parquet")
+    assert sorted(set(df["measurement.seed"])) == [1, 2] and len(df) == 2 * 10
+    assert pd.read_parquet(quiet.out / "metrics.parquet")["measurement.seed"].isna().all()
+    assert pq.read_schema(s.out / "metrics.parquet").field("observer.k").type == "double"
+
+
 def test_a_sweep_that_changes_nothing_but_timing_rewrites_no_table(small_config, tmp_path):
     exp = config.load(small_config)
     first = sweep(exp, tmp_path, backend="sequential")
