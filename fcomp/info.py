@@ -133,7 +133,8 @@ def describe(path: str | Path, width: int | None = 100) -> str:
         rows.append(("config", name + (f" (the paper's Table {table})" if table else "")
                      + (f": {description}" if description else "")))
     if what == "metrics":
-        state = "" if meta.get("complete", True) else "; incomplete (some runs not merged)"
+        state = "" if meta.get("complete", True) else \
+            "; not every run of the config (a sweep with --only, or one still running)"
         rows.append(("runs", f"{len(df)} ({_count(df, 'status')}){state}"))
     elif what == "tuned":
         spec = meta["tune"]

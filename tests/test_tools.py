@@ -164,6 +164,9 @@ def test_run_timeseries_mat_for_matlab(tmp_path):
     meta = json.loads(mat["fcomp"]["meta"])
     assert meta["params"]["solver"]["horizon"] == 2.0
     assert meta["provenance"]["fcomp"]
+    res = runner.invoke(app, ["info", str(path)])  # fcomp info reads it too
+    assert res.exit_code == 0, res.output
+    assert "samples 2001, t = 0 to 2 s" in " ".join(res.output.split())
 
 
 def test_run_timeseries_parquet_has_units_and_an_unknown_suffix_is_refused(tmp_path):
@@ -220,7 +223,7 @@ def test_info_says_what_a_result_file_is_and_what_made_it(small_config, tmp_path
                        "(fcomp sweep)"
     rows = {line.split()[0]: line.split(None, 1)[1] for line in lines[1:]}
     assert rows["config"] == "small (the paper's Table 2)"
-    assert rows["runs"] == "10 (10 ok)"
+    assert rows["runs"] == "10 (10 ok)"  # every run of the config
     assert rows["columns"].split(":")[0] == str(len(pd.read_parquet(
         out / "small" / "metrics.parquet").columns))
     assert "observer (g, k," in rows["columns"] and "measurement (delay," in rows["columns"]
