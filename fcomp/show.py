@@ -203,4 +203,5 @@ def build_show_figure(results: Path, only: dict[str, list[Any]] | None = None,
     return fig
 
 
-__all__ = ["show_figure", "build_show_figure", "parse_signals", "stored", "DEFAULT_SIGNALS", "MAX_RUNS"]
+__all__ = ["show_figure", "build_show_figure", "parse_signals", "stored", "DEFAULT_SIGNALS",
+           "MAX_RUNS"]
