@@ -638,14 +638,20 @@ def clean_cmd(
         total_files = total_bytes = 0
         for table in found:
             out = table.parent
-            with outdir.locked(out):
-                old = store.unreferenced(out, store.referenced(out) | kept)
-                size = sum(p.stat().st_size for p in old)
-                if delete:
-                    store.remove(old)
-                else:
-                    for p in old:
-                        typer.echo(str(p))
+            outdir.check_links(out)  # runs/ or responses/ a link out of it: refused
+            with outdir.Claims(out) as claims:
+                if not claims.alone():  # its finished runs are not yet in metrics.parquet
+                    typer.echo(f"fcomp: {out}: a sweep is writing into it; left as it is "
+                               "(run fcomp clean again once it has ended)", err=True)
+                    continue
+                with outdir.locked(out):
+                    old = store.unreferenced(out, store.referenced(out) | kept)
+                    size = sum(p.stat().st_size for p in old)
+                    if delete:
+                        store.remove(old, out)
+                    else:
+                        for p in old:
+                            typer.echo(str(p))
             total_files += len(old)
             total_bytes += size
     except ParameterError as exc:

@@ -3,7 +3,10 @@ the checks made before a sweep writes into it.
 
 - ``.lock`` is held while the merged tables are rewritten (:func:`locked`); ``.claims``
   holds one locked byte per run being computed (:class:`Claims`), so that two sweeps into
-  one directory compute each run once. Both are opened without following a link and
+  one directory compute each run once, and one byte (:data:`IN_USE`) that every sweep
+  holds shared from its first look at the directory to its merge and that ``fcomp clean``
+  takes exclusive before it deletes: a clean never removes the runs a sweep has finished
+  but not yet merged. Both are opened without following a link and
   without truncating: a lock file that links elsewhere would otherwise damage that file.
 - :func:`check_links` refuses a directory whose run folders, or files in them, are links
   leading out of it; :func:`check_writable` refuses, before any run, a directory that
@@ -28,6 +31,9 @@ LOCK = ".lock"
 CLAIMS = ".claims"
 #: The folders of a results directory, each with a file per run (fcomp.store).
 RUN_FOLDERS = ("runs", "responses", "timeseries")
+#: The byte of ``.claims`` that sweeps hold shared while they use the directory and
+#: ``fcomp clean`` exclusive while it deletes; a run's claim is a byte below it (40 bits).
+IN_USE = 1 << 40
 
 
 def _open_lock(path: Path) -> int:
@@ -70,9 +76,10 @@ class Claims:
     per directory and process, as a context manager.
     """
 
-    def __init__(self, out: Path) -> None:
+    def __init__(self, out: Path, poll: float = 0.1) -> None:
         self.path = Path(out) / CLAIMS
         self._opened: int | None = None
+        self._poll = poll
 
     def __enter__(self) -> "Claims":
         return self
@@ -84,15 +91,49 @@ class Claims:
 
     @property
     def _fd(self) -> int:
-        """The file, opened at the first claim: a sweep that stops before (no scheduler,
-        say) creates nothing."""
+        """The file, opened at the first claim (a sweep that stops before, for want of a
+        scheduler say, creates nothing), with the directory's shared hold (:meth:`use`)."""
         if self._opened is None:
             try:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
             except OSError as exc:
                 raise OutputError.writing(self.path.parent, exc) from None
             self._opened = _open_lock(self.path)
+            import fcntl
+
+            self._wait(fcntl.LOCK_SH, IN_USE)  # the directory is in use by a sweep
         return self._opened
+
+    def use(self) -> None:
+        """Hold the directory as a sweep does (shared with other sweeps; waits while a
+        clean deletes): at once if it exists, else with the first claim, which creates it
+        (a sweep that stops before its first run creates nothing)."""
+        if self.path.parent.is_dir():
+            self._fd  # noqa: B018 (opening takes the shared hold)
+
+    def alone(self) -> bool:
+        """Hold the directory alone, as ``fcomp clean`` does before it deletes: False while
+        a sweep uses it (:meth:`use`). Released when the instance closes."""
+        import fcntl
+
+        if self._opened is None:
+            self._opened = _open_lock(self.path)
+        try:
+            fcntl.lockf(self._opened, fcntl.LOCK_EX | fcntl.LOCK_NB, 1, IN_USE)
+        except (BlockingIOError, PermissionError):
+            return False
+        return True
+
+    def _wait(self, kind: int, offset: int) -> None:
+        """A record lock of ``kind`` on the byte at ``offset``, polled (Ctrl-C is seen)."""
+        import fcntl
+
+        while True:
+            try:
+                fcntl.lockf(self._opened, kind | fcntl.LOCK_NB, 1, offset)
+                return
+            except (BlockingIOError, PermissionError):
+                time.sleep(self._poll)
 
     @staticmethod
     def _offset(run_hash: str) -> int:

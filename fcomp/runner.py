@@ -189,10 +189,13 @@ def execute(
     progress: Callable[[int, int, dict[str, Any] | None], None] | None = None,
     notify: Callable[[str], None] | None = None,
     responses: bool = True,
+    claims: outdir.Claims | None = None,
 ) -> Execution:
     """Simulate every run of ``runs`` that is not yet persisted under ``target`` (one file
     per run, named by its hash) and re-measure those stored under other metric
-    conventions. Each finished run is persisted at once. ``progress(done, total, row)`` is
+    conventions. Each finished run is persisted at once, its claim held until ``claims``
+    (fcomp.outdir.Claims of ``target``, given by a caller that merges after; else this
+    call's own) closes. ``progress(done, total, row)`` is
     called once with ``(0, total, None)`` before anything runs, then after every finished
     run; ``notify`` receives messages such as :data:`COMPILING`; ``jobs`` reads as joblib's
     n_jobs (-1: all cores). ``responses=False`` keeps no response files (a later change of
@@ -220,7 +223,8 @@ def execute(
     if not processes or not all(cached(m) for m in methods):
         warm_up(notify, methods)
     work = _Work(target, schemas, force, timeseries, progress, len(todo), responses)
-    with outdir.Claims(target) as work.claims, \
+    with contextlib.nullcontext(claims) if claims is not None else outdir.Claims(target) \
+            as work.claims, \
             children_ignore_ctrl_c() if processes else contextlib.nullcontext():
         _compute(todo, work, workers, used, scheduler)
     return Execution(work.ran, remeasured, used, workers, work.others)
@@ -364,10 +368,13 @@ def sweep(
     whole, exp = exp, select(exp, only or {})
     target = checked_target(out, exp.name, jobs, backend, timeseries)
     checks = check_runs(exp.runs, check_step, check_conditioning)
-    done = execute([*exp.runs, *checks], target, jobs=jobs, backend=backend, force=force,
-                   timeseries=timeseries, scheduler=scheduler, progress=progress,
-                   notify=notify, responses=responses)
-    df = merge(whole, target)
+    # the directory is held from the plan to the merge: fcomp clean leaves it alone
+    with outdir.Claims(target) as claims:
+        claims.use()
+        done = execute([*exp.runs, *checks], target, jobs=jobs, backend=backend, force=force,
+                       timeseries=timeseries, scheduler=scheduler, progress=progress,
+                       notify=notify, responses=responses, claims=claims)
+        df = merge(whole, target)
     chosen = {r.run_hash for r in exp.runs}
     failed = [_failure_line(exp, row) for _, row in df.iterrows()
               if row["status"] != "ok" and row["run_hash"] in chosen]

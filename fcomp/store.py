@@ -566,12 +566,24 @@ def referenced(out: Path) -> set[str]:
     return hashes
 
 
-def remove(paths: list[Path]) -> int:
-    """Delete files (under the directory's lock, fcomp.outdir.locked); returns the bytes
-    freed."""
+def remove(paths: list[Path], within: Path) -> int:
+    """Delete files of the results directory ``within`` (under its lock, fcomp.outdir.
+    locked, and held alone, fcomp.outdir.Claims.alone); returns the bytes freed. A file
+    whose folder leads out of ``within`` (a link) is an OutputError, before any is
+    deleted."""
+    root = Path(within).resolve()
+    for path in paths:
+        if not path.parent.resolve().is_relative_to(root):
+            raise OutputError(f"{path.parent}: leads to {path.parent.resolve()}, outside the "
+                              f"results directory {within}; fcomp deletes nothing there")
     freed = 0
     for path in paths:
-        with contextlib.suppress(FileNotFoundError):
-            freed += path.stat().st_size
+        try:
+            size = path.stat().st_size
             path.unlink()
+        except FileNotFoundError:
+            continue
+        except OSError as exc:  # a folder not writable, say
+            raise OutputError(f"{path}: cannot delete ({exc.strerror or exc})") from None
+        freed += size
     return freed

@@ -41,7 +41,7 @@ import numpy as np
 import pandas as pd
 from scipy import optimize
 
-from fcomp import runner, store
+from fcomp import outdir, runner, store
 from fcomp.config import Experiment, Run
 from fcomp.errors import ParameterError, nearest
 from fcomp.params import (METRICS_SECTION, SimParams, field_names, flatten, make_params,
@@ -268,6 +268,18 @@ def tune(
     meta = {"tune": asdict(spec), "name": exp.name, "config": exp.source,
             "paper_table": exp.spec.paper_table, "layout": exp.spec.table.model_dump()}
     previous = _previous(target / TUNED_FILE, meta, other)
+    # the directory is held until tuned.parquet is written: fcomp clean, which counts the
+    # evaluations as unreferenced, leaves them alone meanwhile (fcomp.outdir.Claims.use)
+    with outdir.Claims(target) as claims:
+        claims.use()
+        return _tune(exp, spec, target, jobs, backend, scheduler, force, progress, notify,
+                     claims, start, meta, previous)
+
+
+def _tune(exp: Experiment, spec: TuneSpec, target: Path, jobs: int, backend: str,
+          scheduler: str | None, force: bool, progress, notify, claims, start: float,
+          meta: dict[str, Any], previous: pd.DataFrame | None) -> TuneSummary:
+    """The rounds of :func:`tune` in ``target``, its directory held by ``claims``."""
     cells = list(exp.runs)
     memo: list[dict[float, float]] = [{} for _ in cells]
     own_objective: dict[int, float] = {}
@@ -306,7 +318,7 @@ def tune(
         if missing:
             ran += runner.execute(missing, target, jobs=jobs, backend=backend, force=force,
                                   scheduler=scheduler, progress=tick, notify=notify,
-                                  responses=False).ran
+                                  responses=False, claims=claims).ran
         for run in missing:
             row = store.read_run(target, run.run_hash)
             if row is None:

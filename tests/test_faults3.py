@@ -1,0 +1,189 @@
+"""Faults of the third pass (issue 22): commands that must never lose or falsify results,
+hostile or broken surroundings, and promised limits.
+
+As in tests/test_faults.py, each fault is made as a user meets it (a real link, a real
+concurrent ``fcomp clean``, a real truncated cache file, a real server on a local port)
+and each test asserts what the user sees (exit code, one line, no traceback) and what is
+left on disk. Most run in this process (typer's CliRunner) or in one short subprocess;
+those that need seconds of simulation are marked slow.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from fcomp import config, store
+from fcomp.cli import app
+from fcomp.runner import sweep
+
+#: The console script, as a user starts it.
+FCOMP = Path(sys.executable).with_name("fcomp")
+
+#: Four Coulomb runs of a few ms each.
+SHORT = """
+name = "short"
+paper_table = 2
+[base]
+"friction.model" = "coulomb"
+"solver.step" = 1e-3
+"solver.horizon" = 2.0
+[[sweep]]
+"observer.k" = [1, 2, 3, 4]
+[table]
+rows = ["observer.k"]
+"""
+
+#: SHORT's four runs and eight LuGre runs of about a second each (4e6 RK4 steps).
+LONGER = SHORT + """
+[[sweep]]
+"observer.k" = [5, 6, 7, 8, 9, 10, 11, 12]
+"friction.model" = ["lugre"]
+"observer.a_max" = [0.94]
+"solver.step" = [1e-5]
+"solver.horizon" = [40.0]
+"""
+
+
+def _write(tmp_path: Path, text: str, name: str = "cfg.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def one_line(stderr: str) -> str:
+    """The single line of a user error (no traceback, nothing else)."""
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "Traceback" not in stderr, stderr
+    return lines[0]
+
+
+def invoke(*args) -> "CliRunner.Result":
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+def popen(*args, **kw) -> subprocess.Popen:
+    return subprocess.Popen([str(FCOMP), *map(str, args)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)
+
+
+def wait_for(predicate, timeout: float, step: float = 0.05):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(step)
+    return predicate()
+
+
+def rows(out: Path, name: str = "short") -> pd.DataFrame:
+    df, _ = store.read_table(out / name / "metrics.parquet")
+    return df
+
+
+# -- fcomp clean ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("folder", ["runs", "responses"])
+def test_clean_refuses_a_run_folder_that_links_out_of_the_results(tmp_path, folder):
+    """runs/ (or responses/) moved elsewhere and replaced by a link to it, beside files that
+    no sweep refers to: clean --delete refuses in one line, exit 2, and deletes nothing
+    there (before, it deleted every file of the linked folder that the table does not
+    name, and said so with exit 0)."""
+    out = tmp_path / "out"
+    sweep(config.load(_write(tmp_path, SHORT)), out)
+    elsewhere = tmp_path / "elsewhere"
+    shutil.move(out / "short" / folder, elsewhere)
+    (elsewhere / f"{'0' * 40}.parquet").write_bytes(b"someone else's file")
+    (elsewhere / f"{'1' * 40}.arrow").write_bytes(b"someone else's file")
+    before = sorted(p.name for p in elsewhere.iterdir())
+    (out / "short" / folder).symlink_to(elsewhere)
+    res = invoke("clean", out, "--delete")
+    line = one_line(res.stderr)
+    assert res.exit_code == 2 and f"short/{folder}" in line and "link" in line, line
+    assert sorted(p.name for p in elsewhere.iterdir()) == before
+
+
+def test_remove_refuses_files_outside_the_results_directory(tmp_path):
+    """store.remove itself: a file whose folder leads out of the directory is refused before
+    anything is deleted."""
+    from fcomp.errors import OutputError
+
+    inside = tmp_path / "out" / "runs"
+    inside.mkdir(parents=True)
+    (inside / "a.arrow").write_text("a")
+    outside = tmp_path / "other"
+    outside.mkdir()
+    (outside / "b.arrow").write_text("b")
+    (tmp_path / "out" / "responses").symlink_to(outside)
+    with pytest.raises(OutputError, match="outside"):
+        store.remove([inside / "a.arrow", tmp_path / "out" / "responses" / "b.arrow"],
+                     tmp_path / "out")
+    assert (inside / "a.arrow").exists() and (outside / "b.arrow").exists()
+
+
+@pytest.mark.slow
+def test_clean_during_a_sweep_keeps_its_unmerged_runs(tmp_path):
+    """A table of four runs on disk; the config grows by eight runs of about a second and a
+    sweep computes them; while it does, fcomp clean --delete runs (the finished new runs are
+    not yet in metrics.parquet). The clean says it leaves the directory alone, and the
+    sweep's table has all twelve runs (before: the clean deleted the finished ones and the
+    sweep merged 8 of 12 rows, exit 0)."""
+    out = tmp_path / "out"
+    sweep(config.load(_write(tmp_path, SHORT)), out)
+    old = {p.stem for p in (out / "short" / "runs").glob("*.arrow")}
+    proc = popen("sweep", _write(tmp_path, LONGER), "--out", out, "--jobs", "1", "--quiet")
+    try:
+        new_runs = lambda: {p.stem for p in (out / "short" / "runs").glob("*.arrow")} - old
+        assert wait_for(lambda: new_runs() or proc.poll() is not None, 120)
+        assert proc.poll() is None, "the sweep ended before the clean"
+        res = invoke("clean", out, "--delete")
+        assert res.exit_code == 0 and "a sweep is writing into it" in res.stderr, res.stderr
+        assert proc.poll() is None, "the sweep ended during the clean: no proof"
+        _, err = proc.communicate(timeout=300)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, err
+    assert "8 ran, 4 already done, 0 failed" in err
+    df = rows(out)
+    assert len(df) == 12 and set(df["status"]) == {"ok"}
+    assert invoke("clean", out, "--delete").exit_code == 0  # once it has ended: as before
+    assert len(rows(out)) == 12
+
+
+def test_clean_during_a_tuning_keeps_its_evaluations(tmp_path, monkeypatch):
+    """fcomp clean --delete (a real process) between a tuning's rounds: its evaluations are
+    in no metrics.parquet, so a clean would delete them before the tuning reads them back.
+    The clean leaves the directory alone and the tuning ends with every evaluation read
+    (before: the clean deleted them and the tuning stopped on 'was not persisted')."""
+    from fcomp import runner, tune
+
+    out = tmp_path / "out"
+    exp = config.load(_write(tmp_path, SHORT))
+    sweep(exp, out)
+    real, said = runner.execute, []
+
+    def execute_then_clean(*args, **kw):
+        done = real(*args, **kw)
+        res = subprocess.run([str(FCOMP), "clean", str(out), "--delete"], text=True,
+                             capture_output=True, timeout=120)
+        said.append((res.returncode, res.stderr))
+        return done
+
+    monkeypatch.setattr(runner, "execute", execute_then_clean)
+    spec = tune.TuneSpec("observer.k", 1.0, 5.0, grid=3, maxiter=2, xtol=0.5)
+    summary = tune.tune(exp, spec, out, jobs=1, backend="sequential")
+    assert said and all(code == 0 and "a sweep is writing into it" in err
+                        for code, err in said), said
+    assert len(summary.table) == 4
+    assert len(list((out / "short" / "runs").glob("*.arrow"))) == 4 + summary.ran
