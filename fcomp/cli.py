@@ -217,6 +217,8 @@ def _summary_line(s, of: int) -> str:
     """'10 runs: 10 ran, 0 already done, 0 failed; 2.1 s on 2 loky workers -> results/x'."""
     measured = f"{s.remeasured} re-measured (not run), " if s.remeasured else ""
     measured += f"{s.others} done by another sweep, " if s.others else ""
+    measured += (f"{s.again} again (files removed or damaged meanwhile), "
+                 if s.again else "")
     chosen = f" (selected from {of})" if of != s.total - s.checks else ""
     chosen += f" and {s.checks} {s.checks_are}" if s.checks else ""
     how = ("" if not s.backend else " in this process" if s.backend == "sequential"
@@ -358,6 +360,21 @@ def report(
     except ParameterError as exc:
         _fail(str(exc))
     typer.echo(text, nl=False)
+    _say_partial(results)
+
+
+def _say_partial(results: Path) -> int:
+    """A warning line for each table under ``results`` that lacks runs of its config; how
+    many."""
+    from fcomp.report import find_results
+    from fcomp.store import is_complete
+
+    partial = [t for t in find_results(results) if not is_complete(t)]
+    for t in partial:
+        typer.echo(f"fcomp: warning: {t}: not every run of its config is in it (a sweep with "
+                   "--only, or run files lost); the same sweep without --only completes it",
+                   err=True)
+    return len(partial)
 
 
 @app.command()
@@ -381,7 +398,7 @@ def check(
     except (FileNotFoundError, ParameterError) as exc:
         _fail(str(exc))
     typer.echo("\n".join(lines))
-    if regressions:
+    if _say_partial(results) or regressions:  # a partial table is no passed check
         raise typer.Exit(1)
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import math
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -33,7 +34,7 @@ from fcomp import outdir, robust, store
 from fcomp.backends import _backend, check_backend, choose_backend, effective_jobs
 from fcomp.conditioning import CHECK_LABEL, PERTURBATIONS, perturbed, with_spreads
 from fcomp.config import Experiment, Run
-from fcomp.errors import ParameterError
+from fcomp.errors import ParameterError, RunFileWarning
 from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, response_metrics
 from fcomp.params import metrics_hash
 from fcomp.provenance import provenance
@@ -62,6 +63,7 @@ class SweepSummary:
     others: int = 0  # runs another process computed while this sweep waited for them
     checks: int = 0  # of total: the runs of --check-step or --check-conditioning
     checks_are: str = "at half the step"  # what those runs are, for the summary line
+    again: int = 0  # of ran: runs computed once more, their files removed or damaged meanwhile
 
 
 @dataclass(frozen=True)
@@ -368,22 +370,52 @@ def sweep(
     whole, exp = exp, select(exp, only or {})
     target = checked_target(out, exp.name, jobs, backend, timeseries)
     checks = check_runs(exp.runs, check_step, check_conditioning)
+    runs = [*exp.runs, *checks]
     # the directory is held from the plan to the merge: fcomp clean leaves it alone
     with outdir.Claims(target) as claims:
         claims.use()
-        done = execute([*exp.runs, *checks], target, jobs=jobs, backend=backend, force=force,
+        done = execute(runs, target, jobs=jobs, backend=backend, force=force,
                        timeseries=timeseries, scheduler=scheduler, progress=progress,
                        notify=notify, responses=responses, claims=claims)
         df = merge(whole, target)
+        lost = _lost(exp.runs, checks, df, target, timeseries)
+        again = None
+        if lost:  # removed or damaged by someone else meanwhile: computed once more
+            warnings.warn(f"{target}: {len(lost)} run file{'s' if len(lost) > 1 else ''} "
+                          "removed or damaged while the sweep ran; computing "
+                          f"{'them' if len(lost) > 1 else 'it'} again", RunFileWarning,
+                          stacklevel=2)
+            again = execute(lost, target, jobs=jobs, backend=backend, timeseries=timeseries,
+                            scheduler=scheduler, notify=notify, responses=responses,
+                            claims=claims)
+            df = merge(whole, target)
+            lost = _lost(exp.runs, checks, df, target, timeseries)
     chosen = {r.run_hash for r in exp.runs}
     failed = [_failure_line(exp, row) for _, row in df.iterrows()
               if row["status"] != "ok" and row["run_hash"] in chosen]
-    total = len(exp.runs) + len(checks)
+    failed += [f"[{', '.join(f'{k}={v}' for k, v in r.labels.items())}] lost: its run file "
+               "was removed or damaged while the sweep ran, and again after it was computed "
+               "again; not in the tables (rerun the same command)" for r in lost]
+    total = len(runs)
     return SweepSummary(target, total, done.ran,
                         total - done.ran - done.others - done.remeasured,
                         tuple(failed), time.perf_counter() - start, done.remeasured,
                         done.backend, done.workers, done.others, len(checks),
-                        "perturbed" if check_conditioning else "at half the step")
+                        "perturbed" if check_conditioning else "at half the step",
+                        again.ran + again.remeasured + again.others if again else 0)
+
+
+def _lost(runs: Sequence[Run], checks: Sequence[Run], df: pd.DataFrame, target: Path,
+          timeseries: bool) -> list[Run]:
+    """The runs of a sweep that its merged table ``df`` lacks, and the check runs that are
+    no longer on disk as the sweep left them: their files were removed or damaged after
+    they were written (by another process: fcomp clean holds off, a person need not)."""
+    merged = set(df["run_hash"]) if "run_hash" in df else set()
+    missing = [r for r in runs if r.run_hash not in merged]
+    if checks:
+        stored = plan(checks, target, timeseries=timeseries)
+        missing += [*stored.todo, *stored.stale]
+    return missing
 
 
 def _derived(runs: Sequence[Run], derive: Callable[[Run], list[Run]], option: str) -> list[Run]:

@@ -10,7 +10,9 @@ Layout of ``OUT/<config name>/``:
   again), and ``fcomp clean`` lists them.
 - ``responses/<hash>.parquet``: what the metrics need of each run that ended ok (x, x_o,
   r and e on the log grid, LZ4-compressed; fcomp.metrics.RESPONSE_COLUMNS), so that a
-  change of the metric conventions re-measures runs instead of simulating them again.
+  change of the metric conventions re-measures runs instead of simulating them again. A
+  response names its run in its metadata and is measured only for that run: one that
+  names another (copied or swapped) or none is not used, and its run is simulated again.
 - ``metrics.parquet``: every run of the config, one typed column per parameter, label and
   metric; its schema metadata holds the config's TOML text.
 - ``table.parquet``: the same numbers in the paper's layout (fcomp.report.paper_layout).
@@ -57,6 +59,8 @@ from fcomp.conditioning import CHECK_HASHES
 from fcomp.stepcheck import CHECK_HASH
 
 META_KEY = b"fcomp"
+#: The metadata key of a response file that holds the hash of its run.
+RESPONSE_KEY = b"fcomp_run"
 
 
 def run_dir(out: Path) -> Path:
@@ -380,17 +384,30 @@ def write_response(out: Path, run_hash: str, response: dict[str, Any]) -> None:
     about 0.1 MB for 40 s at a 1 ms log. The floats are stored byte-stream-split (each
     byte of the doubles in a stream of its own, which a smooth signal makes compressible)
     and LZ4-compressed, without dictionaries or statistics: a third of the time and of the
-    size of zstd with dictionaries, the format before (bench/sweep_speed.py)."""
+    size of zstd with dictionaries, the format before (bench/sweep_speed.py). The file
+    names its run in its metadata (:func:`read_response` checks it)."""
     table = pa.table({k: np.asarray(v, dtype=float) for k, v in response.items()})
+    table = table.replace_schema_metadata({RESPONSE_KEY: run_hash.encode()})
     _small_write(table, response_dir(out) / f"{run_hash}.parquet", compression="lz4",
                   use_dictionary=False, write_statistics=False,
                   column_encoding="BYTE_STREAM_SPLIT")
 
 
 def read_response(out: Path, run_hash: str) -> dict[str, np.ndarray] | None:
-    """A stored response as arrays, or None if it is missing or unreadable."""
-    table = _read(response_dir(out) / f"{run_hash}.parquet")
+    """A stored response as arrays, or None if it is missing, unreadable or not proven to be
+    the response of ``run_hash``: a file that names another run in its metadata (copied or
+    swapped, a RunFileWarning says so), or none (written before files named their run),
+    is never measured; its run is simulated again instead."""
+    path = response_dir(out) / f"{run_hash}.parquet"
+    table = _read(path)
     if table is None:
+        return None
+    owner = (table.schema.metadata or {}).get(RESPONSE_KEY)
+    if owner != run_hash.encode():
+        if owner is not None:
+            warnings.warn(f"{path}: the response of run {owner.decode(errors='replace')}, not "
+                          f"of {run_hash}; not measured (a sweep computes the run again)",
+                          RunFileWarning, stacklevel=2)
         return None
     return {name: table.column(name).to_numpy() for name in table.column_names}
 
@@ -540,6 +557,17 @@ def read_table(path: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
         raise ParameterError(f"{path}: its '{META_KEY.decode()}' metadata is not what fcomp "
                              "writes (not a JSON object)")
     return _plain(table.to_pandas()), meta
+
+
+def is_complete(path: Path) -> bool:
+    """Whether a merged table holds a row for every run of its config (its ``complete``
+    metadata, fcomp.runner.merge; tables that do not say are taken as whole). False after
+    a sweep with --only, or one whose run files were lost."""
+    try:
+        raw = (pq.read_schema(path).metadata or {}).get(META_KEY)
+        return json.loads(raw).get("complete", True) is not False
+    except (pa.ArrowInvalid, OSError, ValueError, TypeError, AttributeError):
+        return True  # not an fcomp table: reading it says so (read_table)
 
 
 def unreferenced(out: Path, keep: set[str]) -> list[Path]:

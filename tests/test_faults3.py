@@ -187,3 +187,122 @@ def test_clean_during_a_tuning_keeps_its_evaluations(tmp_path, monkeypatch):
                         for code, err in said), said
     assert len(summary.table) == 4
     assert len(list((out / "short" / "runs").glob("*.arrow"))) == 4 + summary.ran
+
+
+# -- run and response files lost or swapped while or after a sweep runs -------------------
+
+
+@pytest.mark.slow
+def test_run_files_removed_or_damaged_during_a_sweep_are_computed_again(tmp_path):
+    """A table of four runs on disk; a sweep computes eight more. While it does, one of the
+    four old run files is deleted and the first new one is cut short. The sweep says so in
+    one warning line, computes both again and ends with all twelve rows, exit 0 (before: a
+    warning that the damaged run would be computed again, then exit 0 with 10 of 12 rows)."""
+    out = tmp_path / "out"
+    sweep(config.load(_write(tmp_path, SHORT)), out)
+    runs_dir = out / "short" / "runs"
+    old = sorted(runs_dir.glob("*.arrow"))
+    proc = popen("sweep", _write(tmp_path, LONGER), "--out", out, "--jobs", "1", "--quiet")
+    try:
+        new = lambda: sorted(set(runs_dir.glob("*.arrow")) - set(old))
+        assert wait_for(lambda: new() or proc.poll() is not None, 120)
+        assert proc.poll() is None, "the sweep ended before the damage"
+        old[0].unlink()
+        first = new()[0]
+        first.write_bytes(first.read_bytes()[:100])
+        _, err = proc.communicate(timeout=300)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, err
+    assert "removed or damaged while the sweep ran; computing them again" in err, err
+    assert "8 ran, 2 again" in err and "Traceback" not in err, err
+    df = rows(out)
+    assert len(df) == 12 and set(df["status"]) == {"ok"}
+    assert store.is_complete(out / "short" / "metrics.parquet")
+
+
+def test_a_run_lost_twice_fails_naming_it(tmp_path, monkeypatch):
+    """A run file deleted after every computation (a hostile cleaner): the sweep computes it
+    once more, then lists it as lost and exits 1; report and check say the table lacks a
+    run (before: exit 0 with 3 of 4 rows, and a report as if whole)."""
+    from fcomp import runner
+
+    out = tmp_path / "out"
+    cfg = _write(tmp_path, SHORT)
+    victim = config.load(cfg).runs[1]  # observer.k = 2
+    real = runner.execute
+
+    def execute_then_delete(*args, **kw):
+        done = real(*args, **kw)
+        store.run_path(out / "short", victim.run_hash).unlink(missing_ok=True)
+        return done
+
+    monkeypatch.setattr(runner, "execute", execute_then_delete)
+    res = invoke("sweep", cfg, "--out", out, "--quiet")
+    assert res.exit_code == 1, res.stderr
+    assert "failed [observer.k=2] lost: its run file was removed or damaged" in res.stderr
+    assert "Traceback" not in res.stderr
+    assert len(rows(out)) == 3
+    monkeypatch.undo()
+    report = invoke("report", out)
+    assert report.exit_code == 0
+    assert "short/metrics.parquet: not every run of its config is in it" in report.stderr
+    checked = invoke("check", out)
+    assert checked.exit_code == 1
+    assert "not every run of its config is in it" in checked.stderr
+    # the same sweep again completes the table, and the warnings go
+    assert invoke("sweep", cfg, "--out", out, "--quiet").exit_code == 0
+    assert len(rows(out)) == 4
+    assert "not every run" not in invoke("report", out).stderr
+
+
+def test_an_only_sweep_is_reported_as_partial(tmp_path):
+    """A sweep with --only leaves a table with some of its config's runs: report says so."""
+    out = tmp_path / "out"
+    res = invoke("sweep", _write(tmp_path, SHORT), "--out", out, "--only", "observer.k=1",
+                 "--quiet")
+    assert res.exit_code == 0, res.stderr
+    assert "not every run of its config is in it" in invoke("report", out).stderr
+
+
+def test_swapped_response_files_are_not_measured(tmp_path):
+    """The response files of two runs swapped, then a changed settling band: each of the
+    two names its run in one warning line and is simulated again; the table equals a
+    fresh sweep at that band (before: both were re-measured from the other run's response,
+    without a word, and their settling times were the other run's)."""
+    from fcomp.errors import RunFileWarning
+
+    cfg = _write(tmp_path, SHORT)
+    exp = config.load(cfg)
+    out = tmp_path / "out"
+    sweep(exp, out)
+    a, b = (out / "short" / "responses" / f"{exp.runs[i].run_hash}.parquet" for i in (0, 3))
+    data_a, data_b = a.read_bytes(), b.read_bytes()
+    a.write_bytes(data_b)
+    b.write_bytes(data_a)
+    wider = config.load(cfg, base={"metrics.settle_band": 0.05})
+    with pytest.warns(RunFileWarning, match="the response of run") as caught:
+        again = sweep(wider, out)
+    assert len([w for w in caught if "the response of run" in str(w.message)]) == 2
+    assert (again.ran, again.remeasured) == (2, 2)
+    fresh = sweep(wider, tmp_path / "fresh")
+    got, want = rows(out), rows(tmp_path / "fresh")
+    assert want["settling_time"][0] != want["settling_time"][3]  # the swap would show
+    cols = [c for c in want.columns if c != "wall_time"]
+    pd.testing.assert_frame_equal(got[cols], want[cols])
+    assert fresh.ran == 4
+
+
+def test_a_response_of_the_former_format_is_simulated_again(tmp_path):
+    """A response without its run's name (written before files named their run) is not
+    measured: its run is simulated again."""
+    import pyarrow.parquet as pq
+
+    cfg = _write(tmp_path, SHORT)
+    exp = config.load(cfg)
+    out = tmp_path / "out"
+    sweep(exp, out)
+    path = out / "short" / "responses" / f"{exp.runs[0].run_hash}.parquet"
+    pq.write_table(pq.read_table(path).replace_schema_metadata(None), path)
+    again = sweep(config.load(cfg, base={"metrics.settle_band": 0.05}), out)
+    assert (again.ran, again.remeasured) == (1, 3)
