@@ -7,18 +7,106 @@ the interpreter while they run, and the thread of fcomp.simulate.stoppable can s
 stop flag when Ctrl-C comes.
 With NUMBA_DISABLE_JIT=1 numba returns the Python functions themselves, so the same source
 runs under coverage and a debugger.
+
+numba's cache on disk is used through :class:`RepairingCache`, which survives two faults of
+its surroundings with one line on stderr each, once per process, instead of a traceback in
+every command:
+
+- a damaged cache (an index or data file cut short or overwritten, in the package's
+  ``__pycache__`` or numba's user cache): numba would raise the unpickling error on every
+  call until someone deleted the files; here the damaged entry is dropped and the function
+  compiled once more, and saved over it;
+- no writable place for a cache (a read-only install and a read-only home): numba refuses
+  to decorate the function at all ("cannot cache function"); here it is compiled without
+  a cache, in every process that runs it.
 """
 
 from __future__ import annotations
 
+import os
+import sys
+
 import numba
+from numba.core.caching import FunctionCache
+
+#: Set in the environment once the no-cache line is said, so that worker processes started
+#: afterwards do not say it again.
+_SAID_NO_CACHE = "FCOMP_NO_CACHE_SAID"
+_said: set[str] = set()
+#: False once numba found no writable place for a cache in this process.
+caching = True
+
+
+def _say(key: str, message: str) -> None:
+    """``message`` on stderr, once per process and ``key``."""
+    if key not in _said:
+        _said.add(key)
+        print(f"fcomp: warning: {message}", file=sys.stderr, flush=True)
+
+
+class RepairingCache(FunctionCache):
+    """numba's per-function cache, except that a cache entry that cannot be read is
+    treated as missing: the function is compiled again and the entry rewritten."""
+
+    def load_overload(self, sig, target_context):
+        try:
+            return super().load_overload(sig, target_context)
+        except (KeyboardInterrupt, MemoryError):
+            raise
+        except Exception as exc:  # an unpickling error, EOFError, a bad code library, ...
+            _say(self._cache_path, f"numba's cache in {self._cache_path} is damaged "
+                 f"({self._py_func.__name__}: {type(exc).__name__}: {exc}); compiling "
+                 "again (a minute or two, once)")
+            try:
+                self.flush()  # a fresh, empty index: the next save starts from it
+            except OSError:
+                pass
+            return None
+
+    def save_overload(self, sig, data):
+        try:
+            super().save_overload(sig, data)
+        except (KeyboardInterrupt, MemoryError):
+            raise
+        except Exception:  # the index unreadable again, or the folder gone read-only
+            try:
+                self.flush()
+                super().save_overload(sig, data)
+            except (KeyboardInterrupt, MemoryError):
+                raise
+            except Exception:
+                pass  # not cached: the next process compiles it again
+
+
+def _cached(dispatcher):
+    """``dispatcher`` with :class:`RepairingCache`, or with none (one line) when numba
+    finds no writable place for a cache."""
+    try:
+        dispatcher._cache = RepairingCache(dispatcher.py_func)
+    except RuntimeError as exc:
+        if "cannot cache" not in str(exc):
+            raise
+        global caching
+        caching = False
+        if not os.environ.get(_SAID_NO_CACHE):
+            _say("no cache", "no writable place for numba's cache (the package's "
+                 "__pycache__, NUMBA_CACHE_DIR or ~/.cache/numba); compiling the kernels "
+                 "without a cache, in every command (a minute or two each; set "
+                 "NUMBA_CACHE_DIR to a writable folder to keep them)")
+            os.environ[_SAID_NO_CACHE] = "1"
+    return dispatcher
 
 
 def njit(fn=None, *, inline: bool = False, nogil: bool = False):
-    """Compile ``fn`` with numba in nopython mode, cached on disk."""
-    opts = {"cache": True, "fastmath": False, "error_model": "numpy", "nogil": nogil}
+    """Compile ``fn`` with numba in nopython mode, cached on disk (:class:`RepairingCache`)."""
+    opts = {"cache": False, "fastmath": False, "error_model": "numpy", "nogil": nogil}
     if inline:
         opts["inline"] = "always"
-    if fn is None:
-        return lambda f: numba.njit(**opts)(f)
-    return numba.njit(**opts)(fn)
+
+    def compiled(f):
+        dispatcher = numba.njit(**opts)(f)
+        if numba.config.DISABLE_JIT:  # the Python function itself
+            return dispatcher
+        return _cached(dispatcher)
+
+    return compiled if fn is None else compiled(fn)

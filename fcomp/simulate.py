@@ -154,9 +154,12 @@ COMPILE_ESTIMATE_S = {"rk4": 40.0, "rk4_lugre_exp": 40.0, "rk4_events": 65.0}
 
 def compile_message(method: str) -> str:
     """What is said, once, before numba compiles ``method``'s kernel."""
+    from fcomp import jit
+
+    later = ("once: later runs load it from numba's cache" if jit.caching
+             else "in every command: numba has no cache")
     return (f"fcomp: compiling the {method} kernel for this machine, about "
-            f"{COMPILE_ESTIMATE_S.get(method, 60.0):.0f} s (once: later runs load it from "
-            "numba's cache)")
+            f"{COMPILE_ESTIMATE_S.get(method, 60.0):.0f} s ({later})")
 
 
 def _print_notice(event: str, method: str, seconds: float) -> None:

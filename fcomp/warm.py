@@ -9,7 +9,6 @@ the cache is loaded in a fraction of a second.
 
 from __future__ import annotations
 
-import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 
@@ -27,8 +26,9 @@ def cached(method: str) -> bool:
 
     Looks the kernel up in the cache's index the way numba does (the index's stamp of the
     source file; a key of the argument types, the CPU and the hash of the function's code)
-    and checks that the file it names exists. It goes through numba's internal cache
-    objects: any surprise there answers False, which only costs a warm-up."""
+    and checks that the file it names reads (unpickles; a damaged one is compiled again,
+    fcomp.jit.RepairingCache). It goes through numba's internal cache objects: any
+    surprise there answers False, which only costs a warm-up."""
     try:
         import numpy as np
         from numba import typeof
@@ -46,7 +46,10 @@ def cached(method: str) -> bool:
         cache = run._cache
         name = cache._cache_file._load_index().get(
             cache._index_key(types, run.targetctx.codegen()))
-        return name is not None and os.path.exists(os.path.join(cache._cache_path, name))
+        if name is None:
+            return False
+        cache._cache_file._load_data(name)  # cut short or overwritten: raises
+        return True
     except Exception:
         return False
 

@@ -306,3 +306,70 @@ def test_a_response_of_the_former_format_is_simulated_again(tmp_path):
     pq.write_table(pq.read_table(path).replace_schema_metadata(None), path)
     again = sweep(config.load(cfg, base={"metrics.settle_band": 0.05}), out)
     assert (again.ran, again.remeasured) == (1, 3)
+
+
+# -- numba's cache damaged, or nowhere to write it ----------------------------------------
+
+#: A short Coulomb run of the rk4 kernel, as a user runs one.
+RUN_ARGS = ("run", "--set", "friction.model=coulomb", "--set", "solver.horizon=1", "--json")
+
+
+def _package_copy(tmp_path: Path) -> Path:
+    """A copy of the fcomp package with its numba cache (modification times kept, so that
+    numba takes the copied cache as fresh); returns the folder to put on PYTHONPATH."""
+    import fcomp
+    from fcomp.simulate import simulate
+
+    simulate({"friction.model": "coulomb", "solver.horizon": 0.01})  # rk4 cached at the source
+    root = tmp_path / "site"
+    shutil.copytree(Path(fcomp.__file__).parent, root / "fcomp")
+    return root
+
+
+def _run_from(root: Path, env: dict | None = None) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(root), **(env or {})}
+    env.pop("NUMBA_CACHE_DIR", None)
+    return subprocess.run([sys.executable, "-m", "fcomp", *RUN_ARGS], capture_output=True,
+                          text=True, env=env, cwd=root, timeout=600)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("suffix", ["nbi", "1.nbc"])
+def test_a_damaged_numba_cache_is_compiled_again_once(tmp_path, suffix):
+    """The rk4 kernel's cache index (or data file) in the package's __pycache__ cut to half
+    its size: the run says so in one warning line, compiles the kernel again and ends ok;
+    the next run loads the repaired cache in silence (before: an UnpicklingError traceback
+    in every command until someone deleted the files)."""
+    root = _package_copy(tmp_path)
+    (damaged,) = (root / "fcomp" / "__pycache__").glob(f"kernel.simulate_kernel-*.py*.{suffix}")
+    data = damaged.read_bytes()
+    damaged.write_bytes(data[: len(data) // 2])
+    first = _run_from(root)
+    assert first.returncode == 0 and "Traceback" not in first.stderr, first.stderr
+    warned = [line for line in first.stderr.splitlines() if "warning" in line]
+    assert len(warned) == 1 and "cache" in warned[0] and "damaged" in warned[0], first.stderr
+    assert '"status": "ok"' in first.stdout
+    second = _run_from(root)
+    assert second.returncode == 0 and second.stderr == "", second.stderr
+    assert second.stdout == first.stdout.replace(
+        first.stdout.split('"wall_time": ')[1], second.stdout.split('"wall_time": ')[1])
+
+
+@pytest.mark.slow
+def test_no_writable_place_for_numba_s_cache_compiles_without_one(tmp_path):
+    """The package's __pycache__ and the user's cache folder cannot be created (a file is
+    in their place, which stops root as well as anyone): one warning line, then the run
+    compiles without a cache and ends ok (before: 'cannot cache function' in a traceback,
+    in every simulating command)."""
+    root = _package_copy(tmp_path)
+    for cache in root.rglob("__pycache__"):
+        shutil.rmtree(cache)
+        cache.write_text("")
+    home = tmp_path / "home"
+    home.mkdir()
+    (home / ".cache").write_text("")
+    res = _run_from(root, {"HOME": str(home), "XDG_CACHE_HOME": str(home / ".cache")})
+    assert res.returncode == 0 and "Traceback" not in res.stderr, res.stderr
+    warned = [line for line in res.stderr.splitlines() if "warning" in line]
+    assert len(warned) == 1 and "no writable place for numba's cache" in warned[0], res.stderr
+    assert "numba has no cache" in res.stderr and '"status": "ok"' in res.stdout
