@@ -37,7 +37,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from fcomp.errors import ParameterError, lower_first, nearest
-from fcomp.params import (Metrics, SimParams, field_names, make_metrics, make_params,
+from fcomp.params import (MAX_RUNS, Metrics, SimParams, field_names, make_metrics, make_params,
                           run_hash, split_metrics)
 from fcomp.registry import METRIC_NAMES
 from fcomp.relevance import acting
@@ -169,8 +169,10 @@ def load(path: str | Path, base: dict[str, Any] | None = None,
             f"{where}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset {exc.start}); "
             "TOML files are UTF-8"
         ) from None
+    from fcomp.overrides import toml_loads
+
     try:
-        raw = tomllib.loads(text)
+        raw = toml_loads(text, where)
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{where}: TOML syntax error: {exc}") from None
     if base:
@@ -287,6 +289,7 @@ def _expand(spec: ConfigFile, where: str, unused_overrides: bool = False) -> lis
         _check_names(list(cond), where, f"override[{i}].where", axis=True)
         _check_names(list(sets), where, f"override[{i}].set")
     blocks = [split_block(block, f"{where}: sweep[{b}]") for b, block in enumerate(spec.sweep)]
+    _check_count(blocks, where)
     all_axes = {a for blk in blocks for a in blk.listed}
     sampled = {a for blk in blocks for a in blk.sampled}
     for name in (*spec.table.rows, spec.table.columns):
@@ -353,6 +356,30 @@ def _expand(spec: ConfigFile, where: str, unused_overrides: bool = False) -> lis
 
 
 _MISSING = object()
+
+
+def _count(n: int) -> str:
+    """A count as a person reads it: 1,000,000,000, or about 10^4000 for a huge one."""
+    return f"{n:,}" if n < 10**15 else f"about 10^{int(n.bit_length() * 0.30103)}"
+
+
+def _check_count(blocks: list[Block], where: str) -> None:
+    """Refuse, before any run is made, a config of more than MAX_RUNS runs, naming the
+    block's samples (or the block) that goes beyond it."""
+    total = 0
+    for b, blk in enumerate(blocks):
+        n = blk.samples
+        for values in blk.listed.values():
+            n *= len(values) if isinstance(values, list) else 1
+        total += n
+        if blk.samples > MAX_RUNS:
+            key, what = f"sweep[{b}].samples", f"{_count(blk.samples)} draws"
+        elif total > MAX_RUNS:
+            key, what = f"sweep[{b}]", f"{_count(total)} runs with the blocks before it"
+        else:
+            continue
+        raise ParameterError(f"{where}: {key}: {what}, above the limit of {MAX_RUNS:.0e} "
+                             "runs per config (fcomp.params.MAX_RUNS)")
 
 
 def _block_labels(blk: Block):

@@ -36,6 +36,21 @@ def nearest(name: str, valid: Iterable[str], n: int = 3) -> str:
     return f" (did you mean: {', '.join(close)}?)" if close else ""
 
 
+#: Characters of a value quoted in a message, beyond which it is cut (a 4000-digit number).
+MAX_SHOWN = 60
+
+
+def shown(value: object) -> str:
+    """``repr(value)``, cut to MAX_SHOWN characters with its length said."""
+    try:
+        text = repr(value)
+    except ValueError:  # an integer too long to print
+        return "an integer of more than 4300 digits"
+    if len(text) <= MAX_SHOWN:
+        return text
+    return f"{text[:MAX_SHOWN - 20]}... ({len(text)} characters)"
+
+
 def lower_first(msg: str) -> str:
     """Pydantic's message with its first letter in lower case (not the whole message: it
     may quote a pattern or a value)."""
@@ -60,7 +75,7 @@ def format_validation_error(exc: ValidationError, source: str, prefix: str = "",
         text = str(err.get("ctx", {}).get("error", err["msg"]))
         return f"{source}: {text}"
     else:
-        msg = f"{lower_first(err['msg'])} (got {err.get('input')!r})"
+        msg = f"{lower_first(err['msg'])} (got {shown(err.get('input'))})"
     return f"{source}: {path}: {msg}" if path else f"{source}: {msg}"
 
 

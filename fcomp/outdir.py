@@ -188,6 +188,22 @@ def check_links(out: Path) -> None:
                         refuse(Path(e.path))
 
 
+def printable(path: Path | str) -> str:
+    """A path as it can be printed: bytes that are not UTF-8 as \\xNN escapes."""
+    return os.fsencode(path).decode("utf-8", "backslashreplace")
+
+
+def check_utf8(path: Path | str) -> None:
+    """Refuse (OutputError) a path that is not valid UTF-8 (a byte such as 0xff that the
+    system hands over undecoded): pyarrow, which reads and writes the result files, takes
+    UTF-8 names only, and the path is recorded in every table's metadata."""
+    try:
+        str(path).encode("utf-8")
+    except UnicodeEncodeError:
+        raise OutputError(f"{printable(path)}: not a valid UTF-8 name; fcomp's result files "
+                          "(pyarrow) take UTF-8 names only: choose another") from None
+
+
 def check_writable(out: Path, folders: tuple[str, ...] = ("runs", "responses")) -> None:
     """Raise OutputError, naming the path, when ``out`` cannot hold results: a name longer
     than its file system allows, a folder that is a file, a folder not writable (probed).

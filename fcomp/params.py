@@ -36,6 +36,20 @@ MAX_DELAY_STEPS = 1e7
 #: Time guard: RK4 steps of one run (horizon / step). At the kernel's 0.2-1 us a step this
 #: is 4 to 17 minutes of one core; the paper's runs take 4e5 (Table 2) to 1.6e6 (Table 3).
 MAX_STEPS = 1e9
+#: Guards of a config and the command line, checked before anything is expanded or run:
+#: runs of one config (the cartesian product of every block times its samples): each run
+#: holds its validated parameters, about 4 kB, made in 0.2 ms, so that 1e5 runs take 0.4 GB
+#: and 20 s to expand; the robustness study has 4,200.
+MAX_RUNS = 100_000
+#: digits of an integer in a config or a --set value: Python reads at most 4300 digits of
+#: an integer (sys.int_info.default_max_str_digits); no parameter needs more than a few.
+MAX_INT_DIGITS = 4300
+#: nesting of arrays and tables in a config or a value: a config needs 4 (a sweep block, an
+#: axis, a distribution, its bounds); parsing a deeper one runs out of Python's stack.
+MAX_NESTING = 32
+#: bytes of a config's text stored in the metadata of each table (fcomp.provenance): a
+#: larger config is recorded by its size and SHA-256 only.
+MAX_CONFIG_TEXT = 256 * 1024
 
 _STRICT = ConfigDict(extra="forbid", frozen=True, strict=True)  # "3" or true is no number
 

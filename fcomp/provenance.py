@@ -114,3 +114,19 @@ def provenance() -> dict[str, Any]:
     """The provenance record of a file written now."""
     now = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0)
     return {**_fixed(), "date": now.isoformat(), "command": command_line()}
+
+
+def config_record(text: str) -> str:
+    """A config's text as the tables' metadata keeps it: whole up to MAX_CONFIG_TEXT bytes
+    (fcomp.params), else a TOML comment with its size and SHA-256, so that every table of a
+    huge config does not carry a copy of it (the runs' own parameters are in the table)."""
+    import hashlib
+
+    from fcomp.params import MAX_CONFIG_TEXT
+
+    data = text.encode("utf-8", "surrogatepass")
+    if len(data) <= MAX_CONFIG_TEXT:
+        return text
+    return (f"# the config's text, {len(data)} bytes, is not stored: above "
+            f"{MAX_CONFIG_TEXT} bytes (fcomp.params.MAX_CONFIG_TEXT)\n"
+            f"# sha256 {hashlib.sha256(data).hexdigest()}\n")

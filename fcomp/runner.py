@@ -37,7 +37,7 @@ from fcomp.config import Experiment, Run
 from fcomp.errors import ParameterError, RunFileWarning
 from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, response_metrics
 from fcomp.params import metrics_hash
-from fcomp.provenance import provenance
+from fcomp.provenance import config_record, provenance
 from fcomp.registry import BACKENDS
 from fcomp.simulate import simulate
 from fcomp.stepcheck import halved, with_step_diffs
@@ -164,6 +164,7 @@ def checked_target(out: str | Path, name: str, jobs: int, backend: str,
     effective_jobs(jobs)
     check_backend(backend)
     target = Path(out) / name
+    outdir.check_utf8(target)
     outdir.check_writable(target, outdir.RUN_FOLDERS if timeseries else outdir.RUN_FOLDERS[:2])
     outdir.check_links(target)
     return target
@@ -527,7 +528,8 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
         df = with_spreads(df, _conditioning_rows(exp.runs, target))
         if samples:  # a config with sampled axes: its table is the summary over the draws
             df[SAMPLE] = df["run_hash"].map(samples)
-        meta = {"config": exp.source, "name": exp.name, "paper_table": exp.spec.paper_table,
+        meta = {"config": config_record(exp.source), "name": exp.name,
+                "paper_table": exp.spec.paper_table,
                 "layout": exp.spec.table.model_dump(), "complete": len(df) == len(order),
                 "sampled": bool(samples), "provenance": provenance()}
         table = (robust.summary if samples else paper_layout)(df, exp.spec.table)

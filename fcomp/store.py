@@ -14,7 +14,7 @@ Layout of ``OUT/<config name>/``:
   response names its run in its metadata and is measured only for that run: one that
   names another (copied or swapped) or none is not used, and its run is simulated again.
 - ``metrics.parquet``: every run of the config, one typed column per parameter, label and
-  metric; its schema metadata holds the config's TOML text.
+  metric; its schema metadata holds the config's TOML text (fcomp.provenance.config_record).
 - ``table.parquet``: the same numbers in the paper's layout (fcomp.report.paper_layout).
 - ``timeseries/<hash>.parquet``: optional time series.
 - ``.lock`` and ``.claims``: the lock of the merged tables and the claims of runs in
@@ -53,7 +53,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from fcomp.errors import OutputError, ParameterError, RunFileWarning
-from fcomp.outdir import RUN_FOLDERS
+from fcomp.outdir import RUN_FOLDERS, check_utf8
 from fcomp.params import int_field_names, text_field_names
 from fcomp.conditioning import CHECK_HASHES
 from fcomp.stepcheck import CHECK_HASH
@@ -436,7 +436,9 @@ SERIES_SUFFIXES = (".parquet", ".csv", ".mat")
 
 
 def check_series_path(path: Path) -> None:
-    """Refuse a time-series file name whose suffix names no format fcomp writes."""
+    """Refuse a time-series file name whose suffix names no format fcomp writes, or that
+    is not valid UTF-8."""
+    check_utf8(path)
     if path.suffix.lower() not in SERIES_SUFFIXES:
         raise ParameterError(
             f"--timeseries {path}: unknown file type '{path.suffix}'; allowed: "
@@ -542,6 +544,7 @@ def _same_content(path: Path, table: pa.Table, meta: dict[str, Any]) -> bool:
 def read_table(path: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
     """A merged table and its fcomp metadata; a file that is not a readable fcomp table is
     a ParameterError naming it."""
+    check_utf8(path)
     try:
         table = pq.read_table(path)
     except (pa.ArrowInvalid, OSError) as exc:

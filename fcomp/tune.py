@@ -46,7 +46,7 @@ from fcomp.config import Experiment, Run
 from fcomp.errors import ParameterError, nearest
 from fcomp.params import (METRICS_SECTION, SimParams, field_names, flatten, make_params,
                           metrics_hash, run_hash)
-from fcomp.provenance import provenance
+from fcomp.provenance import config_record, provenance
 from fcomp.registry import METRIC_NAMES
 from fcomp.table import CASE
 from fcomp.tune_report import STABLE, TUNED_FILE, read_tuned
@@ -265,7 +265,7 @@ def tune(
     if other not in ("replace", "refuse"):
         raise ValueError(f"other: 'replace' or 'refuse', not {other!r}")
     target = runner.checked_target(out, exp.name, jobs, backend)
-    meta = {"tune": asdict(spec), "name": exp.name, "config": exp.source,
+    meta = {"tune": asdict(spec), "name": exp.name, "config": config_record(exp.source),
             "paper_table": exp.spec.paper_table, "layout": exp.spec.table.model_dump()}
     previous = _previous(target / TUNED_FILE, meta, other)
     # the directory is held until tuned.parquet is written: fcomp clean, which counts the

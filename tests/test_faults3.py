@@ -373,3 +373,92 @@ def test_no_writable_place_for_numba_s_cache_compiles_without_one(tmp_path):
     warned = [line for line in res.stderr.splitlines() if "warning" in line]
     assert len(warned) == 1 and "no writable place for numba's cache" in warned[0], res.stderr
     assert "numba has no cache" in res.stderr and '"status": "ok"' in res.stdout
+
+
+# -- limits of a config and of the command line -------------------------------------------
+
+
+def _one_error(res) -> str:
+    line = one_line(res.stderr)
+    assert res.exit_code == 2, res.stderr
+    return line
+
+
+@pytest.mark.parametrize("text, needles", [
+    # a sampled axis of a billion draws: MemoryError before
+    ('[[sweep]]\n"observer.k" = [1, 2]\n"plant.M" = { uniform = [4, 6] }\n'
+     "samples = 1000000000\nseed = 0\n",
+     ["sweep[0].samples", "1,000,000,000 draws", "1e+05 runs", "MAX_RUNS"]),
+    # a product of listed axes beyond the limit
+    ('[[sweep]]\n"observer.k" = [' + ", ".join(str(i + 1) for i in range(400)) + ']\n'
+     '"plant.M" = [' + ", ".join(str(i + 1) for i in range(400)) + ']\n',
+     ["sweep[0]", "160,000 runs", "MAX_RUNS"]),
+    # a 5000-digit integer: ValueError before
+    ('[base]\n"observer.k" = 1' + "0" * 4999 + "\n",
+     ["observer.k", "5000 digits", "4300 digits", "MAX_INT_DIGITS"]),
+    # nested a few thousand levels: RecursionError before
+    ('[base]\n"observer.k" = ' + "[" * 3000 + "]" * 3000 + "\n",
+     ["observer.k", "nested too deep", "32 levels", "MAX_NESTING"]),
+    ('[base]\n"observer.k" = ' + "{a = " * 3000 + "1" + "}" * 3000 + "\n",
+     ["observer.k", "nested too deep", "32 levels"]),
+    # nested deeper than the limit, not deep enough to exhaust the stack
+    ('[base]\n"observer.k" = ' + "[" * 40 + "]" * 40 + "\n",
+     ["base.observer.k", "nested too deep", "32 levels"]),
+], ids=["samples", "product", "digits", "arrays", "tables", "nesting"])
+def test_config_limits_are_one_line_naming_the_key(tmp_path, text, needles):
+    cfg = _write(tmp_path, f'name = "x"\n[table]\nrows = ["observer.k"]\n{text}')
+    line = _one_error(invoke("sweep", cfg, "--out", tmp_path / "out", "--dry-run"))
+    assert str(cfg) in line and all(n in line for n in needles), line
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("value, needles", [
+    ("1" + "0" * 4999, ["--set observer.k", "5000 digits", "4300 digits"]),
+    ("[" * 3000 + "]" * 3000, ["--set observer.k", "nested too deep", "32 levels"]),
+], ids=["digits", "nesting"])
+def test_set_limits_are_one_line_naming_the_key(value, needles):
+    line = _one_error(invoke("run", "--set", f"observer.k={value}"))
+    assert all(n in line for n in needles), line
+
+
+def test_a_value_too_long_to_quote_is_cut_in_the_message(tmp_path):
+    """A 4000-digit integer (Python reads it) where a number is wanted: one line that
+    quotes its first digits and its length, not all 4000."""
+    cfg = _write(tmp_path, 'name = "x"\n[base]\n"observer.k" = 1' + "0" * 3999 + "\n")
+    line = _one_error(invoke("sweep", cfg, "--out", tmp_path / "out", "--dry-run"))
+    assert "observer.k" in line and "(4000 characters)" in line and len(line) < 400, line
+
+
+def test_an_output_path_that_is_not_utf8_is_refused_before_running(tmp_path):
+    """--out with the byte 0xff in its name: one line, exit 2, nothing computed or created
+    (before: the runs were computed, then the merge crashed in pyarrow, and every rerun
+    the same way); report and check of such a directory: one line as well."""
+    out = Path(os.fsdecode(bytes(tmp_path) + b"/out\xff"))
+    res = invoke("sweep", _write(tmp_path, SHORT), "--out", out, "--quiet")
+    line = _one_error(res)
+    assert "out\\xff" in line and "UTF-8" in line, line
+    assert not out.exists()
+    (out / "short").mkdir(parents=True)
+    shutil.copy(Path(__file__).parents[1] / "results" / "table2" / "metrics.parquet",
+                out / "short")
+    for cmd in ("report", "check", "clean"):
+        line = _one_error(invoke(cmd, out))
+        assert "out\\xff" in line and "UTF-8" in line, (cmd, line)
+
+
+def test_a_huge_config_is_kept_in_the_metadata_by_its_digest(tmp_path):
+    """A config of 2 MB (a long comment: legal TOML): each table's metadata holds its size
+    and SHA-256, not its text (before: the whole text in every table file)."""
+    import hashlib
+
+    text = SHORT + "# " + "x" * 2_000_000 + "\n"
+    out = tmp_path / "out"
+    sweep(config.load(_write(tmp_path, text)), out)
+    _, meta = store.read_table(out / "short" / "metrics.parquet")
+    assert hashlib.sha256(text.encode()).hexdigest() in meta["config"]
+    assert len(meta["config"]) < 1000
+    for name in ("metrics.parquet", "table.parquet"):
+        assert (out / "short" / name).stat().st_size < 100_000
+    small = tmp_path / "small"
+    sweep(config.load(_write(tmp_path, SHORT, "s.toml")), small)  # a config as it is
+    assert store.read_table(small / "short" / "metrics.parquet")[1]["config"] == SHORT
