@@ -23,9 +23,10 @@ def _interrupted(signum, frame) -> None:
 
 def main() -> None:
     signal.signal(signal.SIGINT, _interrupted)
-    from fcomp.cli import app
+    from fcomp import cli
 
-    app()
+    cli.EXIT_AT_ONCE = True  # the program itself: an interrupt ends it at once
+    cli.app()
 
 
 if __name__ == "__main__":  # pragma: no cover

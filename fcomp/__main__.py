@@ -1,5 +1,6 @@
 """``python -m fcomp``: the same command line as the ``fcomp`` script."""
 
-from fcomp.cli import app
+from fcomp import cli
 
-app(prog_name="fcomp")
+cli.EXIT_AT_ONCE = True  # the program itself: an interrupt ends it at once (fcomp.cli)
+cli.app(prog_name="fcomp")

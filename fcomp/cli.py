@@ -66,6 +66,11 @@ def main(
 
 #: Signals that end a command like Ctrl-C: a kill, a closed terminal.
 _STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+#: Set by the program's entry points (fcomp_entry, python -m fcomp): an interrupted command
+#: ends with os._exit once its files are cleaned up and its workers stopped, without the
+#: interpreter's finalization, which takes 0.3-0.5 s after a kernel ran (not in tests,
+#: which call the app in their own process).
+EXIT_AT_ONCE = False
 
 
 @contextlib.contextmanager
@@ -84,6 +89,11 @@ def _interrupts(message: str = "interrupted"):
     try:
         yield
     except KeyboardInterrupt:
+        if EXIT_AT_ONCE:
+            typer.echo(f"fcomp: {message}", err=True)
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(130)
         _fail(message, 130)
     finally:
         for sig, h in previous.items():

@@ -39,12 +39,18 @@ POLL_INTERVAL = 0.5
 #: Warning filters (PYTHONWARNINGS entries) of the resource-tracker processes.
 TRACKER_QUIET = ("ignore::UserWarning:multiprocessing.resource_tracker",
                  "ignore::UserWarning:joblib.externals.loky.backend.resource_tracker")
+#: Signals a terminal sends to every process of its foreground group, which the driver
+#: alone handles: Ctrl-C, and the hang-up of a closed terminal (a worker or a resource
+#: tracker that died of it would be relaunched by loky, with tracebacks, while the driver
+#: stops).
+GROUP_SIGNALS = frozenset({signal.SIGINT, signal.SIGHUP})
 
 
 def init_worker(parent_pid: int) -> None:
-    """Initializer of a loky worker: ignore Ctrl-C, end when ``parent_pid`` (the sweep's
-    driver) is gone."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    """Initializer of a loky worker: ignore Ctrl-C and a closed terminal's hang-up, end
+    when ``parent_pid`` (the sweep's driver) is gone."""
+    for sig in GROUP_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
     _watch_parent(parent_pid)
 
 
@@ -54,7 +60,8 @@ def dask_setup(worker: Any) -> None:
     errors when the scheduler goes away at the end or on an interrupt would otherwise fill
     the terminal; the driver's scheduler and nannies still report restarts and failures);
     and its tasks open no client of their own (:func:`_no_worker_client`)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for sig in GROUP_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
     logging.getLogger("distributed").setLevel(logging.CRITICAL)
     _no_worker_client()
 
@@ -101,9 +108,11 @@ def _watch_parent(parent_pid: int) -> None:
 
 @contextlib.contextmanager
 def children_ignore_ctrl_c() -> Iterator[None]:
-    """Processes started inside start with SIGINT blocked, and so do the threads started
-    inside (the thread that starts a process may be one of joblib's or Dask's). This
-    process still gets Ctrl-C: a helper thread that does not block SIGINT receives it, and
+    """Processes started inside start with SIGINT and SIGHUP blocked (GROUP_SIGNALS), and
+    so do the threads started inside (the thread that starts a process may be one of
+    joblib's or Dask's); multiprocessing's resource tracker, started here, with SIGHUP
+    blocked. This process still gets both: a helper thread that does not block them
+    receives them, and
     Python runs the handler in the main thread, as always, at its next bytecode; so blocking
     waits in the main thread must poll. No effect outside the main thread."""
     if not hasattr(signal, "pthread_sigmask") or \
@@ -119,11 +128,12 @@ def children_ignore_ctrl_c() -> Iterator[None]:
     # in the thread that starts it (CPython up to 3.13): start it before blocking
     from multiprocessing import resource_tracker
 
-    resource_tracker.ensure_running()
     done = threading.Event()
     receiver = threading.Thread(target=done.wait, name="fcomp-signals", daemon=True)
     receiver.start()
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGHUP})
+    resource_tracker.ensure_running()  # it unblocks SIGINT and SIGTERM only
+    signal.pthread_sigmask(signal.SIG_BLOCK, GROUP_SIGNALS)
     try:
         yield
     finally:

@@ -10,9 +10,11 @@ those that need seconds of simulation are marked slow.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -462,3 +464,93 @@ def test_a_huge_config_is_kept_in_the_metadata_by_its_digest(tmp_path):
     small = tmp_path / "small"
     sweep(config.load(_write(tmp_path, SHORT, "s.toml")), small)  # a config as it is
     assert store.read_table(small / "short" / "metrics.parquet")[1]["config"] == SHORT
+
+
+# -- interrupts: how fast, and how quietly ------------------------------------------------
+
+
+def _busy(proc: subprocess.Popen, cpu_s: float, children: int = 0) -> bool:
+    """Whether ``proc`` (or, with ``children``, that many of its worker processes) has
+    spent ``cpu_s`` seconds of CPU each: its runs are in the kernel by then."""
+    import psutil
+
+    try:
+        procs = [psutil.Process(proc.pid)]
+        if children:
+            procs = [c for c in procs[0].children(recursive=True)
+                     if "popen_loky" in " ".join(c.cmdline())]
+            if len(procs) < children:
+                return False
+        return all(sum(p.cpu_times()[:2]) >= cpu_s for p in procs)
+    except psutil.Error:
+        return False
+
+
+def _interrupt(args, sig=signal.SIGINT, cpu_s: float = 2.0, children: int = 0):
+    """(seconds from the signal, sent to the process group as a terminal does, to the exit;
+    exit code; stderr) of a command busy in long runs."""
+    proc = popen(*args, start_new_session=True)
+    try:
+        assert wait_for(lambda: _busy(proc, cpu_s, children) or proc.poll() is not None, 120)
+        assert proc.poll() is None, proc.communicate()[1]
+        start = time.perf_counter()
+        os.killpg(proc.pid, sig)
+        proc.wait(timeout=60)
+        took = time.perf_counter() - start
+        return took, proc.returncode, proc.stderr.read()
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+
+
+#: A LuGre run of 4e7 steps (1e-6 s over the default 40 s): a minute of kernel.
+LONG_RUN = ("run", "--set", "friction.model=lugre", "--set", "solver.step=1e-6")
+#: Two LuGre runs of 4e7 steps each.
+LONG_SWEEP = """
+name = "long"
+[base]
+"friction.model" = "lugre"
+"observer.a_max" = 0.94
+"solver.step" = 1e-5
+"solver.horizon" = 400.0
+"solver.log_interval" = 1e-2
+[[sweep]]
+"observer.k" = [5, 6]
+[table]
+rows = ["observer.k"]
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("where", ["run", "sweep", "loky"])
+def test_ctrl_c_ends_a_long_run_within_a_fifth_of_a_second(tmp_path, where):
+    """Ctrl-C in the middle of a long run: exit 130 with one line, within 0.2 s in one
+    process and 0.5 s on loky workers (the better of two tries: the machine is shared).
+    Before: 0.4-0.7 s, most of it the interpreter's finalization after the line."""
+    cfg = _write(tmp_path, LONG_SWEEP)
+    args = {"run": LONG_RUN,
+            "sweep": ("sweep", cfg, "--out", tmp_path / "a", "--backend", "sequential",
+                      "--quiet"),
+            "loky": ("sweep", cfg, "--out", tmp_path / "b", "--backend", "loky", "--jobs",
+                     "2", "--quiet")}[where]
+    limit = 0.5 if where == "loky" else 0.2
+    best = None
+    for _ in range(2):
+        took, code, err = _interrupt(args, cpu_s=1.5, children=2 if where == "loky" else 0)
+        assert code == 130 and "interrupted" in one_line(err), err
+        best = took if best is None else min(best, took)
+        if best < limit:
+            break
+    assert best < limit, f"{best:.3f} s"
+
+
+@pytest.mark.slow
+def test_sighup_during_a_loky_sweep_is_one_line(tmp_path):
+    """The terminal closed (SIGHUP to the whole process group) while two loky workers run:
+    exit 130 and fcomp's one line (before: 47 lines and 9 tracebacks of loky's resource
+    tracker, which died of the hang-up and was relaunched)."""
+    cfg = _write(tmp_path, LONG_SWEEP)
+    _, code, err = _interrupt(("sweep", cfg, "--out", tmp_path / "out", "--backend", "loky",
+                               "--jobs", "2", "--quiet"), signal.SIGHUP, cpu_s=1.5, children=2)
+    assert code == 130 and "interrupted" in one_line(err), err
+
