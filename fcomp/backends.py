@@ -57,10 +57,18 @@ def choose_backend(backend: str, jobs: int, runs: list[Run] | tuple[Run, ...]) -
     """(backend, workers) for ``runs``. ``auto`` takes ``loky`` on up to ``jobs`` workers
     (never more than there are runs) only when the time it saves, C (1 - 1/n) for C
     seconds of runs on n workers, exceeds the workers' start-up (WORKER_START_S), and
-    ``sequential`` (in this process, no start-up) otherwise; any other backend is kept."""
+    ``sequential`` (in this process, no start-up) otherwise; any other backend is kept.
+    Loky and threading workers are never more than the runs nor than the cores this
+    process may use (joblib.cpu_count): ``--jobs 10000`` on 2 cores starts 2, and the
+    summary says 2."""
+    import joblib
+
+    cores = joblib.cpu_count()
+    if backend in ("loky", "threading"):
+        return backend, max(1, min(jobs, len(runs), cores))
     if backend != "auto":
         return backend, jobs
-    n = min(jobs, len(runs))
+    n = min(jobs, len(runs), cores)
     total = sum(expected_cost(r) for r in runs)
     if n <= 1 or total * (1 - 1 / n) <= WORKER_START_S:
         return "sequential", 1

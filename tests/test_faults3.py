@@ -554,3 +554,14 @@ def test_sighup_during_a_loky_sweep_is_one_line(tmp_path):
                                "--jobs", "2", "--quiet"), signal.SIGHUP, cpu_s=1.5, children=2)
     assert code == 130 and "interrupted" in one_line(err), err
 
+
+def test_jobs_beyond_the_cores_start_and_report_the_cores(tmp_path):
+    """--jobs 10000 on a loky sweep of four runs: as many workers as the runs and the
+    cores allow, and the summary names that number (before: 'on 10000 loky workers')."""
+    import joblib
+
+    res = invoke("sweep", _write(tmp_path, SHORT), "--out", tmp_path / "out", "--backend",
+                 "loky", "--jobs", "10000", "--quiet")
+    assert res.exit_code == 0, res.stderr
+    assert f"on {min(4, joblib.cpu_count())} loky workers" in res.stderr, res.stderr
+

@@ -140,7 +140,9 @@ def test_a_sweep_starts_no_more_workers_than_runs(small_config, tmp_path, monkey
     monkeypatch.setattr(runner, "_backend", spy)
     exp = config.load(small_config)
     sweep(exp, tmp_path, jobs=16, backend="loky")
-    assert seen == [10]
+    import joblib
+
+    assert seen == [min(10, joblib.cpu_count())]  # nor more than the cores
 
 
 def test_run_alone_returns_or_reports_the_death_of_its_worker():

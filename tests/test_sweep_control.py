@@ -176,14 +176,17 @@ def test_a_first_compile_is_announced(small_config, tmp_path):
 
 
 def test_auto_backend_keeps_small_sweeps_in_one_process(small_config):
+    import joblib
+
     runs = config.load(small_config).runs
     assert sum(expected_cost(r) for r in runs) < WORKER_START_S
     assert choose_backend("auto", 2, runs) == ("sequential", 1)
-    assert choose_backend("loky", 2, runs) == ("loky", 2)
+    assert choose_backend("loky", 2, runs) == ("loky", min(2, joblib.cpu_count()))
     table3 = config.load("table3").runs  # 42 LuGre runs of 160k event-located steps: 13 s
     assert choose_backend("auto", 2, table3) == ("loky", 2)
     long = config.load("table3", base={"solver.horizon": 400.0}).runs[:3]  # 2.9 s each
-    assert choose_backend("auto", 8, long) == ("loky", 3)  # no idle workers
+    # no idle workers, and no more than the cores
+    assert choose_backend("auto", 8, long) == ("loky", min(3, joblib.cpu_count()))
     assert choose_backend("auto", 1, table3) == ("sequential", 1)
 
 
