@@ -333,6 +333,10 @@ def tune(
                f"({summary.ran} simulated) in {summary.rounds} rounds, "
                f"{summary.wall_time:.1f} s -> {summary.out / TUNED_FILE}{more}",
                err=format in ("csv", "latex"))
+    if len(summary.table) and summary.table["value"].isna().all():  # as when runs fail
+        _fail(f"no evaluation of any of the {len(summary.table)} cells ended ok (diverged or "
+              f"failed{', or none was stable' if objective == 'stable' else ''}): nothing "
+              "tuned", 1)
 
 
 @app.command()

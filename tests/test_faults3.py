@@ -565,3 +565,16 @@ def test_jobs_beyond_the_cores_start_and_report_the_cores(tmp_path):
     assert res.exit_code == 0, res.stderr
     assert f"on {min(4, joblib.cpu_count())} loky workers" in res.stderr, res.stderr
 
+
+def test_a_tuning_whose_every_evaluation_diverges_exits_1(tmp_path):
+    """Every evaluation diverges (a divergence bound of 1e-3 that the reference's 1 m
+    crosses): the tuned table is written, then one line says that no cell was tuned, and
+    the exit code is 1, as for failed runs (before: exit 0). A tuning with some cells
+    untuned still exits 0 (tests/test_tune.py)."""
+    cfg = _write(tmp_path, SHORT.replace('"solver.horizon" = 2.0',
+                                         '"solver.horizon" = 2.0\n"solver.bound" = 1e-3'))
+    res = invoke("tune", cfg, "--param", "observer.k", "--bounds", "1", "5", "--grid", "3",
+                 "--out", tmp_path / "out", "--backend", "sequential", "--quiet")
+    assert res.exit_code == 1, res.output
+    assert "fcomp: no evaluation of any of the 4 cells ended ok" in res.stderr
+    assert (tmp_path / "out" / "short" / "tuned.parquet").is_file()
