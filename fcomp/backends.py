@@ -118,6 +118,8 @@ def _backend(jobs: int, backend: str, scheduler: str | None):
 
     scheduler = scheduler or os.environ.get(SCHEDULER_ENV)
     cluster = None
+    if scheduler:
+        probe_scheduler(scheduler)
     try:
         if scheduler:
             client = Client(scheduler, timeout="20s")
@@ -146,6 +148,52 @@ def _backend(jobs: int, backend: str, scheduler: str | None):
                     cluster.close()
 
     return joblib.parallel_config(backend="dask"), -1, close
+
+
+#: Seconds a --scheduler address has to accept a connection and to greet (a Dask scheduler
+#: greets at once, before the client says anything).
+SCHEDULER_GREETING_S = 5.0
+#: A Dask scheduler's greeting is one small message whose first 8 bytes are its length.
+MAX_GREETING_BYTES = 1 << 24
+
+
+def probe_scheduler(address: str, timeout: float = SCHEDULER_GREETING_S) -> None:
+    """Refuse (ParameterError, one line) a tcp:// address where no Dask scheduler listens,
+    before Dask's client connects to it: nothing listening, no greeting within ``timeout``
+    (an HTTP server, which waits for a request: Dask's client would wait as well), or a
+    greeting that is not Dask's (an SSH server's banner, which Dask would read as the length
+    of a message of exbibytes). Other protocols (tls://, ucx://) are left to Dask."""
+    import socket
+    import struct
+
+    scheme, sep, rest = address.partition("://")
+    if sep and scheme != "tcp":
+        return
+    host, _, port = (rest if sep else address).rpartition(":")
+    try:
+        port_number = int(port)
+    except ValueError:
+        raise ParameterError(f"--scheduler {address}: expected tcp://HOST:PORT") from None
+    head = b""
+    try:
+        with socket.create_connection((host.strip("[]"), port_number), timeout=timeout) as conn:
+            conn.settimeout(timeout)
+            while len(head) < 8:
+                chunk = conn.recv(8 - len(head))
+                if not chunk:
+                    break
+                head += chunk
+    except TimeoutError:
+        raise ParameterError(
+            f"--scheduler {address}: not a Dask scheduler (no greeting within {timeout:.0f} s "
+            f"of connecting{'; it sent ' + repr(head) if head else ''})") from None
+    except OSError as exc:
+        raise ParameterError(f"--scheduler {address}: cannot connect to the Dask scheduler "
+                             f"({exc.strerror or exc})") from None
+    if len(head) < 8 or struct.unpack("<Q", head)[0] > MAX_GREETING_BYTES:
+        raise ParameterError(f"--scheduler {address}: not a Dask scheduler (it "
+                             f"{'sent ' + repr(head) if head else 'closed the connection'} "
+                             "instead of Dask's greeting)")
 
 
 @contextlib.contextmanager

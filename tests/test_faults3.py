@@ -578,3 +578,71 @@ def test_a_tuning_whose_every_evaluation_diverges_exits_1(tmp_path):
     assert res.exit_code == 1, res.output
     assert "fcomp: no evaluation of any of the 4 cells ended ok" in res.stderr
     assert (tmp_path / "out" / "short" / "tuned.parquet").is_file()
+
+
+# -- --scheduler naming something that is not a Dask scheduler ----------------------------
+
+
+def _server(greeting: bytes | None):
+    """A real server on a free local port: it accepts connections and sends ``greeting``
+    (an SSH server's banner), or nothing (as an HTTP server, which waits for a request);
+    returns (its address, a function that stops it)."""
+    import socket
+    import threading
+
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen()
+    conns = []
+
+    def serve():
+        while True:
+            try:
+                conn, _ = listener.accept()
+            except OSError:
+                return
+            conns.append(conn)
+            if greeting:
+                conn.sendall(greeting)
+
+    threading.Thread(target=serve, daemon=True).start()
+
+    def stop():
+        listener.close()
+        for c in conns:
+            c.close()
+
+    return f"tcp://127.0.0.1:{listener.getsockname()[1]}", stop
+
+
+@pytest.mark.parametrize("greeting, needle", [
+    (None, "no greeting within 5 s"),
+    (b"SSH-2.0-OpenSSH_9.6p1 Ubuntu-3ubuntu13\r\n", "it sent b'SSH-2.0-'"),
+], ids=["http-like", "ssh-like"])
+def test_a_scheduler_address_that_is_no_dask_scheduler_is_one_line(tmp_path, greeting,
+                                                                    needle):
+    """--scheduler at a server that is not Dask's: one line naming the address, exit 2,
+    within a few seconds (before: past 60 s for an HTTP server, a traceback 'Unable to
+    allocate 2.82 EiB' for an SSH server)."""
+    pytest.importorskip("dask.distributed")
+    address, stop = _server(greeting)
+    try:
+        start = time.monotonic()
+        res = invoke("sweep", _write(tmp_path, LONG_SWEEP), "--out", tmp_path / "out",
+                     "--backend", "dask", "--scheduler", address, "--quiet")
+        took = time.monotonic() - start
+    finally:
+        stop()
+    line = _one_error(res)
+    assert f"--scheduler {address}: not a Dask scheduler" in line and needle in line, line
+    assert took < 30, took
+
+
+def test_a_scheduler_address_where_nothing_listens_is_one_line(tmp_path):
+    pytest.importorskip("dask.distributed")
+    address, stop = _server(None)
+    stop()  # the port is free again: nothing listens there
+    res = invoke("sweep", _write(tmp_path, LONG_SWEEP), "--out", tmp_path / "out",
+                 "--backend", "dask", "--scheduler", address, "--quiet")
+    line = _one_error(res)
+    assert f"--scheduler {address}: cannot connect" in line, line
