@@ -607,6 +607,8 @@ def _server(greeting: bytes | None):
     threading.Thread(target=serve, daemon=True).start()
 
     def stop():
+        with contextlib.suppress(OSError):
+            listener.shutdown(socket.SHUT_RDWR)  # wakes the accept() of the thread
         listener.close()
         for c in conns:
             c.close()
@@ -638,9 +640,12 @@ def test_a_scheduler_address_that_is_no_dask_scheduler_is_one_line(tmp_path, gre
 
 
 def test_a_scheduler_address_where_nothing_listens_is_one_line(tmp_path):
+    import socket
+
     pytest.importorskip("dask.distributed")
-    address, stop = _server(None)
-    stop()  # the port is free again: nothing listens there
+    with socket.socket() as sock:  # a free port, bound and let go: nothing listens there
+        sock.bind(("127.0.0.1", 0))
+        address = f"tcp://127.0.0.1:{sock.getsockname()[1]}"
     res = invoke("sweep", _write(tmp_path, LONG_SWEEP), "--out", tmp_path / "out",
                  "--backend", "dask", "--scheduler", address, "--quiet")
     line = _one_error(res)
