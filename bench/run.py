@@ -463,9 +463,12 @@ def conditioning_cost_section() -> list[str]:
     for t, r in d["tables"].items():
         L.append(f"| {t} | {r['runs']} | {r['plain_s']:.1f} | {r['runs_checked']} | "
                  f"{r['checked_s']:.1f} | {r['ratio']:.1f}x |")
-    L += ["", "A perturbed run costs more than its run where noise on v_o makes the "
-          "compensation's sign switch often: more located events per run. The default "
-          "sweep does not run the check.", ""]
+    grow = ", ".join(f"{t} {r['runs_checked'] / r['runs']:.1f}x the runs and "
+                     f"{r['ratio']:.1f}x the time" for t, r in d["tables"].items())
+    L += ["", f"The check runs {grow}: where the time grows by more than the runs, the "
+          "perturbed runs take longer than the runs themselves (likely the noise on v_o, "
+          "which makes the compensation's sign switch, each switch a located event). The "
+          "default sweep does not run the check.", ""]
     return L
 
 
