@@ -275,7 +275,9 @@ def test_cli_tune_merges_a_second_tuning_and_refuses_another_search(small_config
     assert "tune round 1: 0/" in res.output and "evaluations done" in res.output
     # the deprecated --where still selects, and says so
     res = runner.invoke(app, [*base, "--where", "measurement.delay=0.2", "-v"])
-    assert res.exit_code == 0, res.output
+    # this cell diverges at every N of the grid: its table is written, and nothing tuned
+    # is exit 1 (as failed runs are)
+    assert res.exit_code == 1 and "nothing tuned" in res.output, res.output
     assert "--where is deprecated; use --only" in res.output
     assert "predictor.N=" in res.output and "] ok:" in res.output  # -v: a line per evaluation
     assert "(2 cells in the file with those of a former tuning)" in res.output
