@@ -361,3 +361,22 @@ def test_candidate_table_committed_row_is_the_committed_results():
     assert row
     got = tuple(map(int, row.groups()))
     assert got[:4] == own["table2"] and got[4:] == own["table3"]
+
+
+def test_reproduction_step_table_is_the_step_halving_file():
+    """docs/reproduction.md's decision-4 table against bench/results/step_halving.json:
+    the runs agreeing at h and h/2, per table, method and step."""
+    d = json.loads((ROOT / "bench" / "results" / "step_halving.json").read_text())
+    text = (ROOT / "docs" / "reproduction.md").read_text()
+    steps = [1e-3, 5e-4, 2.5e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5]
+    for table in ("table2", "table3"):
+        label = table.replace("table", "Table ")
+        for method in {r["method"] for r in d["tables"][table]}:
+            row = re.search(rf"^\| {label}, {method} \|(.*)\|$", text, re.M)
+            assert row, (table, method)
+            cells = [c.strip().strip("*").split(" / ")[0] for c in row[1].split("|")]
+            for r in d["tables"][table]:
+                if r["method"] != method:
+                    continue
+                i = min(range(len(steps)), key=lambda j: abs(steps[j] - r["h"]))
+                assert cells[i] == str(r["agree"]), (table, method, r["h"], cells[i])
