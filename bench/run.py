@@ -397,12 +397,17 @@ def render(res) -> str:
     return "\n".join(L)
 
 
+def _bench_result(name: str) -> dict | None:
+    """bench/results/NAME as written by its benchmark, or None when it has not run."""
+    path = ROOT / "bench" / "results" / name
+    return json.loads(path.read_text()) if path.exists() else None
+
+
 def c_loop_section() -> list[str]:
     """fcomp's kernel against the same loop in C, from bench/c_loop.py's JSON."""
-    path = ROOT / "bench" / "results" / "c_loop.json"
-    if not path.exists():
+    d = _bench_result("c_loop.json")
+    if d is None:
         return []
-    d = json.loads(path.read_text())
     L = ["### The kernel against a hand-written C loop", "",
          f"From `python bench/c_loop.py` (bench/results/c_loop.json, {d['date']}, medians of "
          f"{d['reps']} interleaved repetitions of {d['steps']:,} plain-RK4 steps, thread CPU "
@@ -430,10 +435,9 @@ def step_halving_section() -> list[str]:
     """The step-halving study of the event-located method, from bench/step_halving.py."""
     import step_halving
 
-    path = ROOT / "bench" / "results" / "step_halving.json"
-    if not path.exists():
+    d = _bench_result("step_halving.json")
+    if d is None:
         return []
-    d = json.loads(path.read_text())
     updated = "".join(f"; rerun {u['date']}: {', '.join(u['ladders'])}"
                       for u in d.get("updated", []))
     return ["### Event location: every run of Tables 2 and 3 at h and h/2", "",
@@ -448,10 +452,9 @@ def step_halving_section() -> list[str]:
 def conditioning_cost_section() -> list[str]:
     """What --check-conditioning costs a paper table's sweep, from
     bench/conditioning_cost.py's JSON."""
-    path = ROOT / "bench" / "results" / "conditioning_cost.json"
-    if not path.exists():
+    d = _bench_result("conditioning_cost.json")
+    if d is None:
         return []
-    d = json.loads(path.read_text())
     L = ["### The conditioning check's cost", "",
          f"From `python bench/conditioning_cost.py` (bench/results/conditioning_cost.json, "
          f"{d['date']}, medians of {d['repeat']} interleaved repetitions, wall time on "

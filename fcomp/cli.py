@@ -101,6 +101,20 @@ def _interrupts(message: str = "interrupted"):
 
 
 @contextlib.contextmanager
+def _figure_errors():
+    """A figure command's errors, each one line and exit 2: a refused parameter, or a
+    figure file that cannot be written."""
+    from fcomp.errors import ParameterError
+
+    try:
+        yield
+    except ParameterError as exc:
+        _fail(str(exc))
+    except (OSError, ValueError) as exc:
+        _fail(f"cannot write the figure: {exc}")
+
+
+@contextlib.contextmanager
 def _one_line_warnings():
     """Warnings about stored files (fcomp.errors.RunFileWarning) as one line each on stderr;
     joblib's warning that the runs in flight were cancelled left out (the interrupt's own
@@ -535,7 +549,6 @@ def plot_cmd(
 
     Example: fcomp plot results/table2 --metric settling_time --x measurement.delay --hue case
     """
-    from fcomp.errors import ParameterError
     from fcomp.tune_report import TUNED_FILE, find_tuned, is_tuning
 
     target = Path(source)
@@ -555,17 +568,13 @@ def plot_cmd(
             if value:
                 _fail(f"{option}: draws a sweep's results; {tuned} is a tuning result (its "
                       "figure is the objective against the tuned parameter)")
-        try:
+        with _figure_errors():
             default = (tuned.parent / "tuned.png" if tuned.name == TUNED_FILE
                        else tuned.with_suffix(".png"))
             path = tuning_figure(tuned, out or default, style)
-        except ParameterError as exc:
-            _fail(str(exc))
-        except (OSError, ValueError) as exc:
-            _fail(f"cannot write the figure: {exc}")
         typer.echo(f"wrote {path}")
         return
-    try:
+    with _figure_errors():
         if (target / "metrics.parquet").is_file() or target.suffix == ".parquet":
             from fcomp.overrides import parse_only
             from fcomp.sweep_plot import metric_figure, only_rows, read_metrics
@@ -588,10 +597,6 @@ def plot_cmd(
                           "directory (RESULTS/NAME with a metrics.parquet)")
             exp = cfg.load(source)
             path = figure(exp, out or Path("results") / f"{exp.name}.png", style)
-    except ParameterError as exc:
-        _fail(str(exc))
-    except (OSError, ValueError) as exc:
-        _fail(f"cannot write the figure: {exc}")
     typer.echo(f"wrote {path}")
 
 
@@ -623,19 +628,14 @@ def show_cmd(
     Example: fcomp show tmp/table2 --only case=heun --only measurement.delay=0.2
     --signals x,e --out tmp/heun.png
     """
-    from fcomp.errors import ParameterError
     from fcomp.overrides import parse_only
     from fcomp.show import parse_signals, show_figure
 
     if t_max is not None and not t_max > 0:
         _fail(f"--t-max: must be positive (got {t_max:g})")
-    try:
+    with _figure_errors():
         path = show_figure(results, out, parse_only(only), parse_signals(signals), t_max,
                            style)
-    except ParameterError as exc:
-        _fail(str(exc))
-    except (OSError, ValueError) as exc:
-        _fail(f"cannot write the figure: {exc}")
     typer.echo(f"wrote {path}")
 
 

@@ -101,9 +101,11 @@ def _stiction_toggled(p: SimParams) -> dict[str, Any] | None:
     return {"friction.rest_velocity": REST_READING if p.friction.rest_velocity == 0 else 0.0}
 
 
+#: The name of the half-step perturbation (its rows also give the step differences).
+HALF_STEP = "half step"
 #: The perturbations of the check, in the order of its columns and progress lines.
 PERTURBATIONS: tuple[Perturbation, ...] = (
-    Perturbation("half step", _half_step),
+    Perturbation(HALF_STEP, _half_step),
     *(Perturbation(f"v_o noise {level:g} m/s, seed {seed}", _velocity_noise(level, seed))
       for level in NOISE_LEVELS for seed in NOISE_SEEDS),
     *(Perturbation(f"v_o offset {bias:+g} m/s", _velocity_bias(bias)) for bias in BIASES),
@@ -194,6 +196,6 @@ def with_spreads(df: "pd.DataFrame",
     return out
 
 
-__all__ = ["PERTURBATIONS", "Perturbation", "TOLERANCE", "REST_READING", "NOISE_LEVELS",
+__all__ = ["PERTURBATIONS", "HALF_STEP", "Perturbation", "TOLERANCE", "REST_READING", "NOISE_LEVELS",
            "NOISE_SEEDS", "BIASES", "LOW", "HIGH", "SPREAD", "CONDITIONED", "CAUSE", "CHECK_HASHES",
            "CHECK_LABEL", "perturbed", "spread", "moves", "with_spreads"]

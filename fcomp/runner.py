@@ -32,7 +32,8 @@ import pandas as pd
 
 from fcomp import outdir, robust, store
 from fcomp.backends import _backend, check_backend, choose_backend, effective_jobs
-from fcomp.conditioning import CHECK_LABEL, PERTURBATIONS, perturbed, with_spreads
+from fcomp.conditioning import (CHECK_LABEL, HALF_STEP, PERTURBATIONS, perturbed,
+                                with_spreads)
 from fcomp.config import Experiment, Run
 from fcomp.errors import ParameterError, RunFileWarning
 from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, response_metrics
@@ -524,8 +525,13 @@ def merge(exp: Experiment, target: Path) -> pd.DataFrame:
         df = df.assign(_order=df["run_hash"].map(order)).sort_values("_order")
         df = df.drop(columns="_order").reset_index(drop=True)
         df[CASE] = df["run_hash"].map(cases)
-        df = with_step_diffs(df, _step_check_rows(exp.runs, target))
-        df = with_spreads(df, _conditioning_rows(exp.runs, target))
+        checked = _conditioning_rows(exp.runs, target)
+        # the half-step rows: those the conditioning check has read, the others looked up
+        halves = {h: row for h, pairs in checked.items() for label, row in pairs
+                  if label == HALF_STEP}
+        rest = [r for r in exp.runs if r.run_hash not in halves]
+        df = with_step_diffs(df, halves | (_step_check_rows(rest, target) if rest else {}))
+        df = with_spreads(df, checked)
         if samples:  # a config with sampled axes: its table is the summary over the draws
             df[SAMPLE] = df["run_hash"].map(samples)
         meta = {"config": config_record(exp.source), "name": exp.name,

@@ -27,22 +27,12 @@ from fcomp import config, store
 from fcomp.cli import app
 from fcomp.runner import sweep
 
-#: The console script, as a user starts it.
-FCOMP = Path(sys.executable).with_name("fcomp")
+from test_faults import FCOMP  # the console script, as a user starts it
+from test_faults import SHORT as _FOUR_RUNS
 
-#: Four Coulomb runs of a few ms each.
-SHORT = """
-name = "short"
-paper_table = 2
-[base]
-"friction.model" = "coulomb"
-"solver.step" = 1e-3
-"solver.horizon" = 2.0
-[[sweep]]
-"observer.k" = [1, 2, 3, 4]
-[table]
-rows = ["observer.k"]
-"""
+#: tests/test_faults.py's four Coulomb runs of a few ms each, as a paper-table result.
+SHORT = "paper_table = 2\n" + _FOUR_RUNS
+
 
 #: SHORT's four runs and eight LuGre runs of about a second each (4e6 RK4 steps).
 LONGER = SHORT + """

@@ -58,6 +58,7 @@ def run(name: str) -> None:
 def counts(root: Path = OUT) -> pd.DataFrame:
     """Per setting and table: runs, conditioned runs, cells with one value, those within
     the paper's tolerance, and cells without one value whose range holds the paper's."""
+    from fcomp import store
     from fcomp.reproduce import paper_cells
 
     rows = []
@@ -68,8 +69,6 @@ def counts(root: Path = OUT) -> pd.DataFrame:
         for table in TABLES:
             if table not in cells:
                 continue
-            from fcomp import store
-
             df, _ = store.read_table(root / name / table / "metrics.parquet")
             c = cells[table]
             single = c[c["conditioned"] == True]  # noqa: E712 (None: a run not ok)
