@@ -445,9 +445,9 @@ def simulate_events_kernel(p, y0, log, stop):
             d = 0.0 if abs(sig[2]) <= static_level(p, Fc) else _sign(sig[2])
         else:
             d = _sign(k1[V])
-    # for delayed_sign: sgn(v_o) = sgn(v0) until T_d; tanh: s is not a mode (rhs_modes)
-    s = d if exact else (0.0 if deadband and abs(sig[4]) <= p.observer_sign_eps
-                         else _sign(sig[4]))
+    # for delayed_sign: sgn(v_o) = sgn(v0) until T_d; the dead band's s from its own law;
+    # tanh: s is not a mode (rhs_modes takes the smooth sign in its place)
+    s = d if exact else compensation_sign(p, sig[4])
     if p.projection and (sig[5] <= 0.0 or sig[5] >= p.observer_a_max):
         q = LOWER if sig[5] <= 0.0 else UPPER
         y = _with_z(y, _bound_z(p, q, sig[4]))
