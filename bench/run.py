@@ -641,7 +641,7 @@ SWEEP_NOTES = """
   32 of the 42 runs (section 5, the committed Table 3); the rest differ in the settling
   time of slow runs.
 - Each worker loads the compiled kernel from numba's cache once; a driver whose kernels
-  are not in the cache compiles them first (`runner.warm_up`), so that two workers never
+  are not in the cache compiles them first (`warm.warm_up`), so that two workers never
   compile at once, and otherwise leaves them to the workers (`warm.cached`).
 - The driver's part of a run is its two files (the table below), and the merge at the
   end takes the rows the driver wrote from memory instead of parsing the files again

@@ -34,7 +34,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CHILD = r"""
 import json, sys, tempfile, time
 from fcomp import config
-from fcomp.runner import sweep, warm_up
+from fcomp.runner import sweep
+from fcomp.warm import warm_up
 n, backend = int(sys.argv[1]), sys.argv[2]
 exp = config.from_dict({"name": "small", "base": {"friction.model": "coulomb"},
                         "sweep": [{"observer.k": [1 + 0.1 * i for i in range(n)]}],

@@ -230,7 +230,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    from fcomp.runner import warm_up
+    from fcomp.warm import warm_up
 
     warm_up(None, {"rk4", "rk4_events"})  # both kernels in this process, for 1 worker
     exps = experiments()

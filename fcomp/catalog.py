@@ -1,8 +1,6 @@
 """The parameters as a user reads them, from the pydantic models of fcomp.params: name,
-default, unit, allowed values and description (``fcomp params``, ``help(simulate)``), and
-a JSON Schema of a config file (``fcomp params --json-schema``) for editors that complete
-and check TOML (taplo, Even Better TOML: ``#:schema fcomp-config.schema.json`` on a
-config's first line).
+default, unit, allowed values and description (``fcomp params``, ``help(simulate)``).
+fcomp.schema builds a config file's JSON Schema from the same models.
 
 A unit is the first ``[...]`` of a field's description that holds no space (``[kg]``,
 ``[m/s^2]``); a field without one has no unit (a gain, a count, a name).
@@ -10,7 +8,6 @@ A unit is the first ``[...]`` of a field's description that holds no space (``[k
 
 from __future__ import annotations
 
-import math
 import re
 import typing
 from dataclasses import dataclass
@@ -34,7 +31,8 @@ class ParameterInfo:
     description: str
 
 
-def _sections() -> list[tuple[str, type]]:
+def sections() -> list[tuple[str, type]]:
+    """(section name, pydantic model) of every parameter section, [metrics] last."""
     return [*((s, i.annotation) for s, i in SimParams.model_fields.items()),
             (METRICS_SECTION, Metrics)]
 
@@ -84,7 +82,7 @@ def describe(prefix: str = "") -> list[ParameterInfo]:
     or starts with ``prefix.`` (all of them for ""); an unknown prefix is a ParameterError
     naming the sections."""
     out = []
-    for section, model in _sections():
+    for section, model in sections():
         for name, info in model.model_fields.items():
             dotted = f"{section}.{name}"
             if prefix and dotted != prefix and not dotted.startswith(prefix + "."):
@@ -94,7 +92,7 @@ def describe(prefix: str = "") -> list[ParameterInfo]:
             out.append(ParameterInfo(dotted, info.default, unit.group(1) if unit else "",
                                      _allowed(info), desc))
     if not out:
-        known = [s for s, _ in _sections()]
+        known = [s for s, _ in sections()]
         names = known + [p.name for p in describe()]
         raise ParameterError(f"params {prefix}: no parameter named so or under it"
                              f"{nearest(prefix, names)}; sections: {', '.join(known)}")
@@ -133,90 +131,4 @@ class _Null:
 
 # --- JSON Schema of a config file --------------------------------------------------------
 
-#: The dialect of the schema written.
-SCHEMA_DIALECT = "https://json-schema.org/draft/2020-12/schema"
-
-
-def _field_schemas() -> dict[str, dict[str, Any]]:
-    """dotted name -> the JSON Schema of its value (pydantic's, with the unit)."""
-    out = {}
-    for section, model in _sections():
-        props = model.model_json_schema()["properties"]
-        for name, schema in props.items():
-            schema = dict(schema)
-            schema.pop("title", None)
-            if "anyOf" in schema:  # X | None: TOML has no null, so a value is an X
-                schema["anyOf"] = [s for s in schema["anyOf"] if s.get("type") != "null"]
-                if len(schema["anyOf"]) == 1:
-                    schema.update(schema.pop("anyOf")[0])
-            if schema.get("default", 0) is None:
-                schema.pop("default")
-            for key in ("default", "exclusiveMinimum", "minimum"):
-                if isinstance(schema.get(key), float) and not math.isfinite(schema[key]):
-                    schema.pop(key)
-            out[f"{section}.{name}"] = schema
-    return out
-
-
-def _parameters_schema(fields: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """A table of parameters: dotted keys ("friction.model" = "lugre") or sub-tables
-    ([base.friction] model = "lugre"), as fcomp.config reads both."""
-    sections: dict[str, dict[str, Any]] = {}
-    for dotted, schema in fields.items():
-        section, name = dotted.split(".", 1)
-        sections.setdefault(section, {})[name] = schema
-    props: dict[str, Any] = dict(fields)
-    for section, names in sections.items():
-        props[section] = {"type": "object", "properties": names, "additionalProperties": False}
-    return {"type": "object", "properties": props, "additionalProperties": False}
-
-
-def config_schema() -> dict[str, Any]:
-    """The JSON Schema of an experiment config file (docs/configs.md): its top-level keys,
-    [base] and [cases.NAME] with every parameter, [[sweep]] axes as lists of values (or
-    a distribution), [[override]], [table] and [plot]."""
-    from fcomp.config import ConfigFile
-    from fcomp.sampling import DISTRIBUTIONS
-
-    fields = _field_schemas()
-    params = _parameters_schema(fields)
-    distribution = {
-        "type": "object", "minProperties": 1, "maxProperties": 1,
-        "properties": {k: {"type": "array", "items": {"type": "number"}, "minItems": 2,
-                           "maxItems": 2, "description": meaning}
-                       for k, (meaning, _) in DISTRIBUTIONS.items()},
-        "additionalProperties": False,
-    }
-    axes: dict[str, Any] = {
-        "case": {"type": "array", "items": {"type": "string"}, "minItems": 1,
-                 "description": "names of [cases] presets"},
-        "samples": {"type": "integer", "minimum": 1, "description": "draws of the sampled axes"},
-        "seed": {"type": "integer", "minimum": 0, "description": "seed of the draws"},
-    }
-    for dotted, schema in fields.items():
-        axes[dotted] = {"anyOf": [{"type": "array", "items": schema, "minItems": 1},
-                                  distribution],
-                        "description": schema.get("description", "")}
-    block = {"type": "object", "properties": axes, "additionalProperties": False}
-    where = {"type": "object", "properties": {"case": {"type": "string"}, **fields},
-             "additionalProperties": False}
-    top = ConfigFile.model_json_schema()
-    props = top["properties"]
-    props["base"] = {**params, "description": "overrides of the Table 1 defaults"}
-    props["cases"] = {"type": "object", "additionalProperties": params,
-                      "description": "named parameter presets, chosen by the case axis"}
-    props["sweep"] = {"anyOf": [{"type": "array", "items": block, "minItems": 1}, block],
-                      "description": "blocks of axes; each block is a cartesian product"}
-    props["override"] = {"type": "array", "items": {
-        "type": "object", "required": ["where", "set"], "additionalProperties": False,
-        "properties": {"where": where, "set": params}}}
-    for name, prop in props.items():
-        prop.pop("title", None)
-    top.pop("title", None)
-    top["$defs"].pop("Override", None)
-    return {"$schema": SCHEMA_DIALECT, "title": "fcomp experiment config",
-            "description": "An fcomp experiment config (TOML), docs/configs.md",
-            **{k: v for k, v in top.items() if k != "description"}}
-
-
-__all__ = ["ParameterInfo", "describe", "listing", "config_schema"]
+__all__ = ["ParameterInfo", "describe", "listing", "shown_default"]

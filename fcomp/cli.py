@@ -318,7 +318,8 @@ def tune(
     from fcomp.overrides import parse_only
     from fcomp.selection import select
     from fcomp.tune import TuneSpec, tune as run_tune
-    from fcomp.tune_report import TUNED_FILE, render_tuned
+    from fcomp.tune_report import render_tuned
+    from fcomp.tuned import TUNED_FILE
 
     if quiet and verbose:
         _fail("--quiet and --verbose: choose one")
@@ -373,7 +374,7 @@ def report(
     from fcomp.errors import ParameterError
     from fcomp.report import find_results, report as make_report
 
-    from fcomp.tune_report import find_tuned
+    from fcomp.tuned import find_tuned
 
     if results.is_file() and not find_tuned(results):
         _fail(f"{results}: not a tuning result (fcomp tune); for a sweep's tables give its "
@@ -549,7 +550,7 @@ def plot_cmd(
 
     Example: fcomp plot results/table2 --metric settling_time --x measurement.delay --hue case
     """
-    from fcomp.tune_report import TUNED_FILE, find_tuned, is_tuning
+    from fcomp.tuned import TUNED_FILE, find_tuned, is_tuning
 
     target = Path(source)
     tunings = ([target] if is_tuning(target) else [] if target.is_file()
@@ -710,7 +711,8 @@ def params_cmd(
     """
     import shutil
 
-    from fcomp.catalog import config_schema, listing
+    from fcomp.catalog import listing
+    from fcomp.schema import config_schema
     from fcomp.errors import ParameterError
 
     if json_schema:

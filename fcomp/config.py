@@ -42,7 +42,7 @@ from fcomp.params import (MAX_RUNS, Metrics, SimParams, field_names, make_metric
 from fcomp.registry import METRIC_NAMES
 from fcomp.relevance import acting
 from fcomp.sampling import BLOCK_KEYS, Block, draw, split_block
-from fcomp.table import CASE, SAMPLE, TableLayout, check_cells
+from fcomp.layout import CASE, SAMPLE, TableLayout, check_cells
 
 
 class Override(BaseModel):
@@ -190,7 +190,7 @@ def load(path: str | Path, base: dict[str, Any] | None = None,
     if sweep:
         from fcomp.multirun import resweep
 
-        raw, text = resweep(raw, text, sweep, where, base)
+        raw, text = resweep(raw, text, sweep, where, from_dict, base)
     return from_dict(raw, source=text, where=where, unused_overrides=bool(sweep))
 
 

@@ -131,7 +131,7 @@ class SweepProgress:
                 print(line, file=self.stream, flush=True)
 
     def notify(self, message: str) -> None:
-        from fcomp.runner import COMPILING
+        from fcomp.warm import COMPILING
 
         if self.mode != "off" and not (message == COMPILING and self.announced):
             self._print(message)

@@ -97,6 +97,32 @@ def _cached(dispatcher):
     return dispatcher
 
 
+def in_cache(dispatcher, args: tuple) -> bool:
+    """Whether numba's cache on disk holds ``dispatcher`` compiled for the types of ``args``
+    from the current source for this machine's CPU, so that a process loads it instead of
+    compiling it.
+
+    Looks the kernel up in the cache's index the way numba does (the index's stamp of the
+    source file; a key of the argument types, the CPU and the hash of the function's code)
+    and checks that the file it names reads (unpickles; a damaged one is compiled again,
+    :class:`RepairingCache`). It goes through numba's internal cache objects: any surprise
+    there answers False, which only costs a compile notice or a warm-up."""
+    try:
+        from numba import typeof
+        from numba.core.typing.typeof import Purpose
+
+        types = tuple(typeof(a, Purpose.argument) for a in args)
+        cache = dispatcher._cache
+        name = cache._cache_file._load_index().get(
+            cache._index_key(types, dispatcher.targetctx.codegen()))
+        if name is None:
+            return False
+        cache._cache_file._load_data(name)  # cut short or overwritten: raises
+        return True
+    except Exception:
+        return False
+
+
 def njit(fn=None, *, inline: bool = False, nogil: bool = False):
     """Compile ``fn`` with numba in nopython mode, cached on disk (:class:`RepairingCache`)."""
     opts = {"cache": False, "fastmath": False, "error_model": "numpy", "nogil": nogil}

@@ -16,20 +16,22 @@ from __future__ import annotations
 import json
 import math
 import re
+from collections.abc import Callable
 from typing import Any
 
 from fcomp.errors import ParameterError
 from fcomp.relevance import acting
 from fcomp.sampling import split_block
-from fcomp.table import CASE, TableLayout
+from fcomp.layout import CASE, TableLayout
 
 
 def resweep(raw: dict[str, Any], text: str, sweep: dict[str, list[Any]], where: str,
-            sets: dict[str, Any] | None = None) -> tuple[dict[str, Any], str]:
+            expand: Callable[..., Any], sets: dict[str, Any] | None = None
+            ) -> tuple[dict[str, Any], str]:
     """The parsed config ``raw`` and its ``text`` with the axes of ``sweep`` (dotted name ->
-    values) set; ``sets`` are the --set values, which may not name the same parameters."""
-    from fcomp.config import from_dict
-
+    values) set; ``sets`` are the --set values, which may not name the same parameters.
+    ``expand`` is fcomp.config.from_dict, which tells the runs a new axis acts in (passed
+    in, so that this module does not import the module that calls it)."""
     blocks = raw.get("sweep", [{}])
     blocks = [dict(b) for b in ([blocks] if isinstance(blocks, dict) else blocks)]
     layout = TableLayout.model_validate(raw.get("table", {}))
@@ -43,7 +45,7 @@ def resweep(raw: dict[str, Any], text: str, sweep: dict[str, list[Any]], where: 
         overrides = [o for o in (_without(o, key) for o in overrides) if o is not None]
         having = [b for b in blocks if key in b]
         if not having:
-            exp = from_dict({**raw, "sweep": blocks, "override": overrides}, where=where,
+            exp = expand({**raw, "sweep": blocks, "override": overrides}, where=where,
                             unused_overrides=True)
             blocks, having = _split(blocks, exp.runs, key, where)
             if not having:

@@ -26,7 +26,7 @@ from fcomp.config import Experiment
 from fcomp.errors import ParameterError
 from fcomp.figstyle import check_style
 from fcomp.paper import CASE_LABELS, PREDICTOR_LABELS
-from fcomp.table import CASE
+from fcomp.layout import CASE
 
 #: Figure formats, by file suffix.
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")

@@ -32,14 +32,17 @@ from typing import Any, Literal
 import pandas as pd
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-from fcomp import robust, store
+from fcomp import robust, robust_text, store
 from fcomp.conditioning import TOLERANCE as CONDITION_TOLERANCE
 from fcomp.errors import ParameterError, lower_first
 from fcomp.paper import TOLERANCE, published
 from fcomp.registry import REPORT_FORMATS as FORMATS
 from fcomp.stepcheck import exceeds, tolerance_text
-from fcomp.table import CASE, TableLayout, axis_label, cells
-from fcomp.tune_report import find_tuned, tuned_report
+from fcomp.layout import CASE, TableLayout
+from fcomp.table import axis_label, cells
+from fcomp.textgrid import IN_RANGE, RANGE_MARK, STEP_MARK, tex_escape
+from fcomp.tune_report import tuned_report
+from fcomp.tuned import find_tuned
 
 METRIC_LABELS = {"rise_time": "Rise time (s)", "settling_time": "Settling time (s)",
                  "steady_state": "Steady state"}
@@ -49,17 +52,6 @@ WITHIN = "✓"
 
 #: The derivative-filter coefficient N of the paper's tables unless a footnote says other.
 PAPER_N = 100.0
-
-#: The mark of a cell that is not converged in the solver's step (fcomp.stepcheck).
-STEP_MARK = "‡"
-
-#: The mark of a cell with no single value under the conditioning check
-#: (fcomp.conditioning): the cell shows our range instead.
-RANGE_MARK = "§"
-
-#: The mark of an ill-conditioned cell whose range holds the paper's value (within
-#: tolerance of it).
-IN_RANGE = "∈"
 
 #: Appended to such a range where the metric is missing in some of those runs (a response
 #: that never stays in the settling band, say): '11.29-12.79/—'.
@@ -427,7 +419,7 @@ def _latex(long: pd.DataFrame, layout: TableLayout, title: str,
         label = f"tab:{name}-{metric}"
         what = f"{description}: {METRIC_LABELS.get(metric, metric)}"
         caption = re.sub(r"--(?=[a-z])", "-{}-",  # an option, not an en dash
-                         _tex_escape(f"{what}. {notes}." if i == 0 else f"{what}."))
+                         tex_escape(f"{what}. {notes}." if i == 0 else f"{what}."))
         if i:
             caption += f" Marks as in Table~\\ref{{{first}}}."
         lines = ["\\begin{table}", "\\centering", "\\small",
@@ -436,18 +428,10 @@ def _latex(long: pd.DataFrame, layout: TableLayout, title: str,
                  "\\toprule",
                  " & ".join(["", *(f"${head} = {c:g}$" for c in columns)]) + " \\\\",
                  "\\midrule"]
-        lines += [" & ".join([_tex_escape(r), *b]) + " \\\\" for r, b in zip(rows, body)]
+        lines += [" & ".join([tex_escape(r), *b]) + " \\\\" for r, b in zip(rows, body)]
         lines += ["\\bottomrule", "\\end{tabular}", "\\end{table}", ""]
         out.append("\n".join(lines))
     return "\n".join(out)
-
-
-def _tex_escape(text: str) -> str:
-    for a, b in (("\\", "\\textbackslash{}"), ("_", "\\_"), ("%", "\\%"), ("&", "\\&"),
-                 ("#", "\\#"), ("•", "$\\bullet$"), ("†", "$\\dagger$"), ("*", "$^{*}$"),
-                 (STEP_MARK, "$\\ddagger$"), (RANGE_MARK, "\\S{}"), (IN_RANGE, "$\\in$")):
-        text = text.replace(a, b)
-    return text
 
 
 def _title(meta: "ResultMeta", long: pd.DataFrame) -> str:
@@ -479,7 +463,7 @@ def report(root: Path, fmt: str = "text", width: int | None = None) -> str:
                 frames.append(table.assign(result=meta.name))
             else:
                 title = f"{meta.name}: median [5 %, 95 %] over the samples"
-                parts.append(robust.render(table, layout, fmt, title, width))
+                parts.append(robust_text.render(table, layout, fmt, title, width))
             continue
         long = result_cells(df, layout, meta.paper_table)
         if fmt == "csv":

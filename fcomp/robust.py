@@ -14,17 +14,18 @@ combination of its listed axes. Conventions of the summary:
 - quantiles are order statistics (numpy's ``inverted_cdf``): each is the value of one run,
   never interpolated between runs (nor between a finite time and inf).
 
-Formatting only hooks into fcomp.report; the numbers come from the merged metrics rows.
+The numbers come from the merged metrics rows; fcomp.robust_text formats them for fcomp.report.
 """
 
 from __future__ import annotations
 
 import math
+
 import numpy as np
 import pandas as pd
 
-from fcomp.table import CASE, SAMPLE, TableLayout, axis_label, cell_key, row_label
-from fcomp.textgrid import fit, latex, narrow, one_line
+from fcomp.layout import CASE, SAMPLE, TableLayout, cell_key
+from fcomp.table import row_label
 
 QUANTILES = {"q05": 0.05, "median": 0.5, "q95": 0.95}
 #: Below this many runs a cell's 5 % and 95 % order statistics are its smallest and largest
@@ -79,46 +80,4 @@ def _text(value) -> str | None:
     return value if isinstance(value, str) else None
 
 
-def _fmt(v: float) -> str:
-    return "—" if math.isnan(v) else ("inf" if math.isinf(v) else f"{v:.3f}")
-
-
-def render(table: pd.DataFrame, layout: TableLayout, fmt: str, title: str,
-           width: int | None = None) -> str:
-    """The summary in text (no wider than ``width``; None: no limit), markdown, latex or
-    csv: a
-    line per cell, each metric as ``median [5 %, 95 %]``. A cell of fewer than FEW_RUNS
-    runs is marked (FEW_MARK), with a note that its 5 % and 95 % quantiles are its
-    smallest and largest value."""
-    if fmt == "csv":
-        return table.to_csv(index=False)
-    header = ["Row", narrow(axis_label(layout.columns)), "runs", "diverged", "not\nsettled"]
-    header += [f"{m}\nmedian [5 %, 95 %]" for m in layout.metrics]
-    rows = []
-    for _, rec in table.iterrows():
-        column = rec["column"]
-        few = FEW_MARK if rec["runs"] < FEW_RUNS else ""
-        line = [rec["row"], f"{column:g}" if isinstance(column, float) else str(column),
-                f"{int(rec['runs'])}{few}", f"{rec['diverged']:.0%}", f"{rec['unsettled']:.0%}"]
-        line += [f"{_fmt(rec[f'{m}:median'])} [{_fmt(rec[f'{m}:q05'])}, {_fmt(rec[f'{m}:q95'])}]"
-                 for m in layout.metrics]
-        rows.append(line)
-    notes = []
-    few = int((table["runs"] < FEW_RUNS).sum()) if len(table) else 0
-    if few:
-        notes.append(f"{FEW_MARK} fewer than {FEW_RUNS} runs ({few} of {len(table)} cells): "
-                     "the 5 % and 95 % quantiles are then the smallest and largest run, not "
-                     "estimates of those quantiles; more samples give them")
-    if fmt == "latex":  # each metric's quantiles under its median, to fit a page
-        stacked = [r[:5] + [c.replace(" [", "\n[", 1) for c in r[5:]] for r in rows]
-        return latex(title, header, stacked, notes)
-    if fmt == "markdown":
-        flat = [one_line(h) for h in header]
-        lines = [f"### {title}", "", "| " + " | ".join(flat) + " |",
-                 "|" + "---|" * len(flat)]
-        body = lines + ["| " + " | ".join(r) + " |" for r in rows]
-        return "\n".join(body + ([""] + notes if notes else [])) + "\n"
-    return fit(title, header, rows, width, keep=2, notes=tuple(notes))
-
-
-__all__ = ["FEW_RUNS", "QUANTILES", "TIMES", "is_sampled", "quantiles", "summary", "render"]
+__all__ = ["FEW_RUNS", "QUANTILES", "TIMES", "is_sampled", "quantiles", "summary"]

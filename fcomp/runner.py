@@ -40,11 +40,11 @@ from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, response_metrics
 from fcomp.params import metrics_hash
 from fcomp.provenance import config_record, provenance
 from fcomp.registry import BACKENDS
-from fcomp.simulate import simulate
 from fcomp.stepcheck import halved, with_step_diffs
-from fcomp.table import CASE, SAMPLE, paper_layout
+from fcomp.layout import CASE, SAMPLE
+from fcomp.table import paper_layout
 from fcomp.task import make_row, measured_row, run_one
-from fcomp.warm import WARM_RUN, cached
+from fcomp.warm import cached, warm_up
 from fcomp.workers import WorkerDied, children_ignore_ctrl_c, run_alone
 
 
@@ -125,36 +125,6 @@ def remeasure(run: Run, target: Path) -> bool:
     row = {**old, **measured_row(run, metrics)}
     store.write_run(target, row)
     return True
-
-
-#: What the first sweep after an install or a kernel change says while numba compiles.
-COMPILING = "compiling the kernel (first run only; this takes a minute or two)"
-
-
-def warm_up(notify: Callable[[str], None] | None = None,
-            methods: set[str] | frozenset[str] = frozenset({"rk4"})) -> None:
-    """Compile (or load from numba's cache) the kernel of each of ``methods`` once, in this
-    process, before any worker starts: workers then load it from the cache instead of
-    compiling the same kernel at once.
-
-    ``notify`` is told :data:`COMPILING` when numba starts compiling, i.e. when its cache
-    cannot serve the kernel (numba's "numba:compile" event fires on cache misses only)."""
-    from numba.core import event
-
-    class Compiling(event.Listener):
-        told = False
-
-        def on_start(self, ev) -> None:
-            if notify is not None and not self.told:
-                self.told = True
-                notify(COMPILING)
-
-        def on_end(self, ev) -> None:
-            pass
-
-    with event.install_listener("numba:compile", Compiling()):
-        for method in sorted(methods):
-            simulate({**WARM_RUN, "solver.method": method})
 
 
 def checked_target(out: str | Path, name: str, jobs: int, backend: str,

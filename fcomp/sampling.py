@@ -5,7 +5,7 @@ In a ``[[sweep]]`` block an axis may be a distribution, ``"friction.Fc" = { unif
 block's runs are then its listed axes' cartesian product times the samples: draw i of
 every sampled axis goes into run i of each combination of listed values, so every
 combination (a predictor, a gain) meets the same plants. A run's draw number is its label
-``sample`` (fcomp.table.SAMPLE); the drawn values are its parameters.
+``sample`` (fcomp.layout.SAMPLE); the drawn values are its parameters.
 
 Draws are made when the config is loaded, in the driver, never in a worker: the same seed
 gives the same runs whatever the number of workers or the backend. Each axis has its own

@@ -10,7 +10,7 @@ from fcomp.config import Experiment, Run
 from fcomp.errors import ParameterError, nearest
 from fcomp.params import field_names, flatten
 from fcomp.relevance import acting
-from fcomp.table import CASE
+from fcomp.layout import CASE
 
 
 def _value(run: Run, key: str) -> Any:

@@ -23,7 +23,7 @@ from fcomp.errors import ParameterError, nearest
 from fcomp.metrics import RESPONSE_COLUMNS
 from fcomp.plot import MARKERS, PALETTE, STYLES, _save, check_figure_path
 from fcomp.sweep_plot import _value_name, only_rows, read_metrics, sweep_axes
-from fcomp.table import CASE
+from fcomp.layout import CASE
 
 #: The signals drawn without --signals: both are in every stored response.
 DEFAULT_SIGNALS = ("x", "e")

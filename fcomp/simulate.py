@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from fcomp import kernel
-from fcomp.packing import LOG_COLUMNS, NLOG, initial_state, log_rows, pack
+from fcomp.packing import LOG_COLUMNS, NLOG, NSTATE, initial_state, log_rows, pack
 from fcomp.params import SimParams, make_params
 from fcomp.registry import STATUS, STATUS_NAMES
 
@@ -176,7 +176,7 @@ _checked: set[Any] = set()  # kernel entry points whose cache was looked at in t
 
 def _will_compile(p: SimParams) -> bool:
     """Whether this call compiles ``p``'s kernel: the first call in the process of a kernel
-    that numba's cache does not hold (fcomp.warm.cached), with the JIT on."""
+    that numba's cache does not hold (fcomp.jit.in_cache), with the JIT on."""
     run = kernel_entry(p)
     if run in _checked:
         return False
@@ -185,9 +185,15 @@ def _will_compile(p: SimParams) -> bool:
 
     if numba.config.DISABLE_JIT:
         return False
-    from fcomp.warm import cached
+    from fcomp import jit
 
-    return not cached(p.solver.method)
+    return not jit.in_cache(run, probe_args(p))
+
+
+def probe_args(p: SimParams) -> tuple:
+    """Arguments of the types ``p``'s kernel is called with (kernel_call's and the stop
+    flag), made without calling compiled code: what numba's cache is keyed by."""
+    return pack(p), np.zeros(NSTATE), new_log(1), stop_flag()
 
 
 def new_log(rows: int) -> np.ndarray:

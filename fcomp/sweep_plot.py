@@ -26,7 +26,7 @@ from fcomp.metrics import METRIC_LABELS
 from fcomp.paper import CASE_LABELS, PREDICTOR_LABELS
 from fcomp.plot import MARKERS, PALETTE, STYLES, _save, check_figure_path
 from fcomp.registry import METRIC_NAMES
-from fcomp.table import CASE
+from fcomp.layout import CASE
 
 
 def sweep_axes(meta: dict[str, Any]) -> list[str]:

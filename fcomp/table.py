@@ -11,69 +11,19 @@ the wide form stored as table.parquet. Formatting is fcomp.report's.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, Iterable
-
-from pydantic import BaseModel, ConfigDict
+from typing import TYPE_CHECKING
 
 from fcomp.conditioning import CONDITIONED, HIGH, LOW, SPREAD, moves
 from fcomp.conditioning import TOLERANCE as CONDITION_TOLERANCE
-from fcomp.errors import ParameterError
+from fcomp.layout import CASE, NO_OBSERVER_CASES, TableLayout, norm_key
 from fcomp.paper import CASE_LABELS, TOLERANCE
 from fcomp.stepcheck import SUFFIX as STEP_SUFFIX
 
 if TYPE_CHECKING:  # pandas loads when a table is built: a worker unpickling a Run needs none
     import pandas as pd
 
-#: The name of the sweep axis that picks a case preset ([cases.NAME] of a config).
-CASE = "case"
-#: The label numbering a run's draw in a block with sampled axes (fcomp.sampling); runs
-#: that differ only in it share a table cell.
-SAMPLE = "sample"
-
-#: The paper prints no observer gain for its two rows without an observer.
-NO_OBSERVER_CASES = ("no_friction", "no_compensation")
-
-
-class TableLayout(BaseModel):
-    """How runs become the rows and columns of a paper-style table."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    rows: tuple[str, ...] = (CASE, "observer.k")
-    columns: str = "measurement.delay"
-    metrics: tuple[str, ...] = ("rise_time", "settling_time", "steady_state")
-
-
-def _norm(value: Any) -> Any:
-    """Missing values (None, NaN) compare equal to each other in row keys."""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return None
-    return value
-
-
-def cell_key(case: Any, flat: dict[str, Any], layout: TableLayout) -> tuple:
-    """The table row (values of layout.rows) and column value of a run, from its case label
-    and its flattened parameters."""
-    row = tuple(case if n == CASE else _norm(flat.get(n)) for n in layout.rows)
-    return row, flat.get(layout.columns)
-
-
-def check_cells(runs: Iterable[tuple[dict, dict]], layout: TableLayout, where: str) -> None:
-    """Refuse two runs (labels, flattened parameters) that fall in the same table cell."""
-    cells: dict[tuple, dict] = {}
-    for labels, flat in runs:
-        key = cell_key(labels.get(CASE), flat, layout) + (labels.get(SAMPLE),)
-        if key in cells:
-            a = ", ".join(f"{k}={v}" for k, v in cells[key].items())
-            b = ", ".join(f"{k}={v}" for k, v in labels.items())
-            raise ParameterError(
-                f"{where}: table: runs [{a}] and [{b}] fall in the same cell; "
-                "add the axis that tells them apart to table.rows"
-            )
-        cells[key] = labels
-
-
 def _row_key(rec: pd.Series, layout: TableLayout) -> tuple:
-    return tuple(_norm(rec[c]) if c in rec else None for c in layout.rows)
+    return tuple(norm_key(rec[c]) if c in rec else None for c in layout.rows)
 
 
 def axis_label(name: str) -> str:
@@ -127,7 +77,7 @@ def _conditioning(run: pd.Series, metric: str) -> tuple[bool | None, float, floa
     None, NaNs and False where its run is not checked. A metric without a tolerance of the
     check (overshoot, iae, ...) follows its run's verdict."""
     checked = run.get(CONDITIONED)
-    if checked is None or _norm(checked) is None or run["status"] != "ok":
+    if checked is None or norm_key(checked) is None or run["status"] != "ok":
         return None, math.nan, math.nan, False
     low, high = float(run[metric + LOW]), float(run[metric + HIGH])
     width = float(run[metric + SPREAD])
@@ -176,7 +126,7 @@ def cells(df: pd.DataFrame, layout: TableLayout, pub: pd.DataFrame | None = None
                 "conditioned": conditioned, "low": low, "high": high,
                 "missing_in_some": partly,
                 "in_range": conditioned is False and in_range(paper, low, high, metric),
-                "N": _norm(run.get("predictor.N")),
+                "N": norm_key(run.get("predictor.N")),
             })
     long = pd.DataFrame(out)
     if long.empty:

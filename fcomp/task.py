@@ -19,7 +19,7 @@ from fcomp.metrics import RESPONSE_COLUMNS, empty_metrics, result_metrics
 from fcomp.params import flatten, metrics_hash
 from fcomp.relevance import acting
 from fcomp.simulate import simulate
-from fcomp.table import CASE
+from fcomp.layout import CASE
 
 
 def measured_row(run: Run, metrics: dict[str, float]) -> dict[str, Any]:

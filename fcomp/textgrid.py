@@ -11,6 +11,18 @@ from __future__ import annotations
 import textwrap
 from io import StringIO
 
+#: The report's marks (fcomp.report), escaped for LaTeX by :func:`tex_escape`.
+#: The mark of a cell that is not converged in the solver's step (fcomp.stepcheck).
+STEP_MARK = "‡"
+
+#: The mark of a cell with no single value under the conditioning check
+#: (fcomp.conditioning): the cell shows our range instead.
+RANGE_MARK = "§"
+
+#: The mark of an ill-conditioned cell whose range holds the paper's value (within
+#: tolerance of it).
+IN_RANGE = "∈"
+
 #: Narrowest a wrapped row-name column gets, in characters (as fcomp.report's).
 MIN_ROW_WIDTH = 24
 #: One space either side of a column.
@@ -79,10 +91,17 @@ def fit(title: str, header: list[str], rows: list[list[str]], width: int | None,
     return "\n".join(out) + "\n"
 
 
-def _tex(text: str) -> str:
-    from fcomp.report import _tex_escape  # the report's escapes and marks
+def tex_escape(text: str) -> str:
+    """``text`` with LaTeX's special characters and the report's marks escaped."""
+    for a, b in (("\\", "\\textbackslash{}"), ("_", "\\_"), ("%", "\\%"), ("&", "\\&"),
+                 ("#", "\\#"), ("•", "$\\bullet$"), ("†", "$\\dagger$"), ("*", "$^{*}$"),
+                 (STEP_MARK, "$\\ddagger$"), (RANGE_MARK, "\\S{}"), (IN_RANGE, "$\\in$")):
+        text = text.replace(a, b)
+    return text
 
-    text = _tex_escape(text).replace("—", "--").replace("≥", "$\\geq$")
+
+def _tex(text: str) -> str:
+    text = tex_escape(text).replace("—", "--").replace("≥", "$\\geq$")
     return text.replace("≤", "$\\leq$").replace("°", "$^{\\circ}$")
 
 

@@ -48,8 +48,8 @@ from fcomp.params import (METRICS_SECTION, SimParams, field_names, flatten, make
                           metrics_hash, run_hash)
 from fcomp.provenance import config_record, provenance
 from fcomp.registry import METRIC_NAMES
-from fcomp.table import CASE
-from fcomp.tune_report import STABLE, TUNED_FILE, read_tuned
+from fcomp.layout import CASE
+from fcomp.tuned import STABLE, TUNED_FILE, read_tuned
 
 #: The objective that asks for the stability margin instead of a minimum.
 OBJECTIVES = (*METRIC_NAMES, STABLE)

@@ -20,7 +20,8 @@ from fcomp.metrics import METRIC_LABELS
 from fcomp.plot import MARKERS, PALETTE, STYLES, _save, check_figure_path
 from fcomp.sweep_plot import axis_label as param_label
 from fcomp.table import axis_label
-from fcomp.tune_report import STABLE, read_tuned, tuned_cells
+from fcomp.tune_report import tuned_cells
+from fcomp.tuned import STABLE, read_tuned
 
 
 def tuning_figure(result: str | Path, out: str | Path, style: str = "screen") -> Path:

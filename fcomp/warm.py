@@ -10,54 +10,61 @@ the cache is loaded in a fraction of a second.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 
 #: One method per kernel: rk4_lugre_exp shares rk4's kernel (the method is a runtime code).
 KERNEL_METHODS = ("rk4_events", "rk4")
-#: The run that compiles or loads a kernel (fcomp.runner.warm_up): short, any method.
+#: The run that compiles or loads a kernel (warm_up): short, any method.
 WARM_RUN = {"solver.horizon": 0.01, "solver.step": 1e-3, "solver.log_interval": 1e-3,
             "measurement.delay": 0.0}
 
 
 def cached(method: str) -> bool:
-    """Whether numba's cache on disk holds ``method``'s kernel, compiled from the current
-    source for this machine's CPU and for the argument types a run passes it, so that a
-    process loads it instead of compiling it.
+    """Whether numba's cache on disk holds ``method``'s kernel for the argument types a run
+    passes it (fcomp.jit.in_cache), so that a process loads it instead of compiling it."""
+    from fcomp import jit
+    from fcomp.params import make_params
+    from fcomp.simulate import kernel_entry, probe_args
 
-    Looks the kernel up in the cache's index the way numba does (the index's stamp of the
-    source file; a key of the argument types, the CPU and the hash of the function's code)
-    and checks that the file it names reads (unpickles; a damaged one is compiled again,
-    fcomp.jit.RepairingCache). It goes through numba's internal cache objects: any
-    surprise there answers False, which only costs a warm-up."""
-    try:
-        import numpy as np
-        from numba import typeof
-        from numba.core.typing.typeof import Purpose
+    p = make_params({"solver.method": method, **WARM_RUN})
+    return jit.in_cache(kernel_entry(p), probe_args(p))
 
-        from fcomp.packing import NSTATE, pack
-        from fcomp.params import make_params
-        from fcomp.simulate import kernel_entry, new_log, stop_flag
 
-        p = make_params({"solver.method": method, **WARM_RUN})
-        run = kernel_entry(p)
-        # the arguments of kernel_call's types, without calling compiled code to make them
-        args = (pack(p), np.zeros(NSTATE), new_log(1), stop_flag())
-        types = tuple(typeof(a, Purpose.argument) for a in args)
-        cache = run._cache
-        name = cache._cache_file._load_index().get(
-            cache._index_key(types, run.targetctx.codegen()))
-        if name is None:
-            return False
-        cache._cache_file._load_data(name)  # cut short or overwritten: raises
-        return True
-    except Exception:
-        return False
+#: What the first sweep after an install or a kernel change says while numba compiles.
+COMPILING = "compiling the kernel (first run only; this takes a minute or two)"
+
+
+def warm_up(notify: Callable[[str], None] | None = None,
+            methods: set[str] | frozenset[str] = frozenset({"rk4"})) -> None:
+    """Compile (or load from numba's cache) the kernel of each of ``methods`` once, in this
+    process, before any worker starts: workers then load it from the cache instead of
+    compiling the same kernel at once.
+
+    ``notify`` is told :data:`COMPILING` when numba starts compiling, i.e. when its cache
+    cannot serve the kernel (numba's "numba:compile" event fires on cache misses only)."""
+    from numba.core import event
+
+    from fcomp.simulate import simulate
+
+    class Compiling(event.Listener):
+        told = False
+
+        def on_start(self, ev) -> None:
+            if notify is not None and not self.told:
+                self.told = True
+                notify(COMPILING)
+
+        def on_end(self, ev) -> None:
+            pass
+
+    with event.install_listener("numba:compile", Compiling()):
+        for method in sorted(methods):
+            simulate({**WARM_RUN, "solver.method": method})
 
 
 def _warm(method: str) -> float:
     import importlib
-
-    from fcomp.runner import warm_up
 
     # main() says what compiles and how long it took (the module, not the function that
     # ``from fcomp import simulate`` gives)

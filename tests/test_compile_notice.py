@@ -23,10 +23,10 @@ QUICK = {"solver.horizon": 0.05, "solver.step": 1e-3, "measurement.delay": 0.0}
 def uncached(monkeypatch):
     """As if numba's cache held no kernel and none had been looked at in this process (the
     kernels are in fact loaded: nothing compiles, only the notice is tested)."""
-    import fcomp.warm
+    import fcomp.jit
 
     monkeypatch.setattr(sim, "_checked", set())
-    monkeypatch.setattr(fcomp.warm, "cached", lambda method: False)
+    monkeypatch.setattr(fcomp.jit, "in_cache", lambda dispatcher, args: False)
     monkeypatch.setattr(sim, "compile_notice", sim._print_notice)
 
 
@@ -40,10 +40,10 @@ def test_a_library_call_that_compiles_says_so_once(uncached, capsys):
 
 
 def test_a_kernel_in_the_cache_is_not_announced(monkeypatch, capsys):
-    import fcomp.warm
+    import fcomp.jit
 
     monkeypatch.setattr(sim, "_checked", set())
-    monkeypatch.setattr(fcomp.warm, "cached", lambda method: True)
+    monkeypatch.setattr(fcomp.jit, "in_cache", lambda dispatcher, args: True)
     sim.simulate(QUICK)
     assert capsys.readouterr().err == ""
 
@@ -56,7 +56,7 @@ def test_fcomp_run_announces_the_compile(uncached):
 
 
 def test_plain_progress_keeps_printing_while_compiling(small_config):
-    from fcomp.runner import COMPILING
+    from fcomp.warm import COMPILING
 
     stream = io.StringIO()
     with SweepProgress(config.load(small_config), "plain", stream=stream, every=0.05) as shown:

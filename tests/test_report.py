@@ -17,7 +17,7 @@ from fcomp import store
 from fcomp.cli import app
 from fcomp.paper import published
 from fcomp.report import WITHIN, number, report, result_cells
-from fcomp.table import TableLayout
+from fcomp.layout import TableLayout
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results"

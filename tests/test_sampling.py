@@ -15,7 +15,7 @@ from fcomp.cli import app
 from fcomp.errors import ParameterError
 from fcomp.robust import quantiles, summary
 from fcomp.runner import sweep
-from fcomp.table import SAMPLE, TableLayout
+from fcomp.layout import SAMPLE, TableLayout
 
 
 def _sampled(axes: dict, samples: int, seed: int = 1, table: dict | None = None, **extra):

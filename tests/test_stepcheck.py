@@ -20,7 +20,7 @@ from fcomp.cli import app
 from fcomp.config import load
 from fcomp.errors import ParameterError
 from fcomp.params import MAX_STEPS
-from fcomp.report import STEP_MARK
+from fcomp.textgrid import STEP_MARK
 from fcomp.runner import step_checks, sweep
 from fcomp.stepcheck import STEP_TOLERANCE, SUFFIX, halved, step_diff
 

@@ -24,10 +24,12 @@ import numpy as np
 from scipy import stats
 
 from fcomp import config, store
-from fcomp.robust import render, summary
+from fcomp.robust import summary
+from fcomp.robust_text import render
 from fcomp.runner import sweep
 from fcomp.sampling import BLOCK_KEYS, is_sampled
-from fcomp.table import CASE, TableLayout, cell_key, row_label
+from fcomp.layout import CASE, TableLayout, cell_key
+from fcomp.table import row_label
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "configs" / "studies" / "robust_table3.toml"
