@@ -12,7 +12,7 @@ $(BIN)/python:
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q -e '.[test,bench]'
-	$(BIN)/python -m fcomp.warm
+	$(BIN)/python -m fcomp.sim.warm
 	touch $(STAMP)
 
 test: $(STAMP)

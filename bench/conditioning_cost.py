@@ -26,8 +26,8 @@ TABLES = ("table2", "table3")
 
 
 def main(repeat: int) -> None:
-    from fcomp import config
-    from fcomp.runner import sweep
+    from fcomp.experiment import config
+    from fcomp.sweep.runner import sweep
 
     exps = {t: config.load(ROOT / "configs" / f"{t}.toml") for t in TABLES}
     with tempfile.TemporaryDirectory() as tmp:  # workers up, kernels loaded

@@ -65,8 +65,8 @@ def configs() -> list[dict]:
 
 def from_config(path: str) -> list[dict]:
     """Every run of an experiment config as a flat parameter dict, labelled by its axes."""
-    from fcomp import config
-    from fcomp.params import flatten
+    from fcomp.experiment import config
+    from fcomp.model.params import flatten
 
     out = []
     for run in config.load(path).runs:
@@ -87,8 +87,8 @@ def run_one(args):
     """One run: (status, metrics, wall time, x sampled every 1 ms)."""
     cfg, method, h = args
     from fcomp import simulate
-    from fcomp.metrics import result_metrics
-    from fcomp.params import make_metrics, split_metrics
+    from fcomp.sim.metrics import result_metrics
+    from fcomp.model.params import make_metrics, split_metrics
 
     sim, met = split_metrics({k: v for k, v in cfg.items() if k != "_label"})
     r = simulate({**sim, "solver.method": method, "solver.step": h,

@@ -49,12 +49,12 @@ for p in (str(ROOT), str(BENCH)):
     if p not in sys.path:
         sys.path.insert(0, p)
 
-from fcomp.params import make_params  # noqa: E402
+from fcomp.model.params import make_params  # noqa: E402
 
-from fcomp import kernel as K  # noqa: E402
+from fcomp.sim import kernel as K  # noqa: E402
 from fcomp import simulate  # noqa: E402
-from fcomp.packing import initial_state, log_rows, pack  # noqa: E402
-from fcomp.simulate import new_log  # noqa: E402
+from fcomp.sim.packing import initial_state, log_rows, pack  # noqa: E402
+from fcomp.sim.simulate import new_log  # noqa: E402
 
 
 def med(xs):
@@ -68,7 +68,7 @@ def kernel_call(kernel, overrides):
     kp, y0 = pack(p), initial_state(p)
 
     def run():
-        log = new_log(log_rows(kp))  # as fcomp.simulate passes it
+        log = new_log(log_rows(kp))  # as fcomp.sim.simulate passes it
         c0, w0 = time.thread_time(), time.perf_counter()
         kernel(kp, y0, log, np.zeros(1, dtype=np.int8))  # never stopped
         return time.perf_counter() - w0, time.thread_time() - c0, log
@@ -266,7 +266,7 @@ def bench_compile_memory():
         mem = _sub(MEMORY_SNIPPET, {"NUMBA_CACHE_DIR": d})
     with tempfile.TemporaryDirectory() as d:  # make's install step: both kernels at once
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "fcomp.warm"], capture_output=True, check=True,
+        subprocess.run([sys.executable, "-m", "fcomp.sim.warm"], capture_output=True, check=True,
                        env={**os.environ, "PYTHONPATH": str(ROOT), "NUMBA_CACHE_DIR": d})
         install = time.perf_counter() - t0
     return {"cold": cold, "cached": warm, "memory": mem, "install_warm_s": install}
@@ -380,7 +380,7 @@ def render(res) -> str:
           "only allocation is the delay ring buffer, 64 bytes per step of delay (0.6 MB "
           "here)."]
     if "install_warm_s" in cm:
-        L += [f"- make's install step (`python -m fcomp.warm`, empty cache) compiles the rk4 "
+        L += [f"- make's install step (`python -m fcomp.sim.warm`, empty cache) compiles the rk4 "
               f"and the rk4_events kernels in two processes at once: {cm['install_warm_s']:.0f} "
               "s of wall time; every command after it loads them from the cache. The cold "
               "first call is still far above 10x the cached one: numba's typing and lowering "
@@ -690,8 +690,8 @@ SCALING_NOTES = """
 
 
 NOTES = """
-- What made the kernel faster (fcomp/kernel.py, fcomp/blocks/delay.py, friction.py): the
-  parameters arrive as one named tuple of scalars (fcomp/packing.py); the 17-state vector and the
+- What made the kernel faster (fcomp/sim/kernel.py, fcomp/sim/blocks/delay.py, friction.py): the
+  parameters arrive as one named tuple of scalars (fcomp/sim/packing.py); the 17-state vector and the
   four RK4 slopes are tuples (registers), not arrays written and re-read through memory;
   the four delay lines share one (slot, signal) ring buffer whose slots are found without
   integer division; stage 3 reuses stage 2's delayed samples (same instant); the log is
@@ -720,7 +720,7 @@ NOTES = """
   (v0 + v1)/2 for the step; it missed the settling time by 0.015-0.08 s at 2.5e-4 and
   1e-3 s on two configurations and its x error over the first 2 s was 5-40x larger. Now v
   is held at the interval's mean velocity, (x(t + tau) - x(t))/tau, which RK4 already has
-  (fcomp/blocks/friction.py, lugre_bristle_exact). Plain "rk4" is untouched.
+  (fcomp/sim/blocks/friction.py, lugre_bristle_exact). Plain "rk4" is untouched.
 - Absolute numbers move with the machine and its load. On the AMD EPYC machine of the
   first sessions fcomp's LuGre step took 255-370 ns (CPU) over several runs, the
   baseline's 650-1020 ns (ratio 2.4-3x), and the target of 250 ns per LuGre step was

@@ -4,14 +4,14 @@
 
 PATH is another checkout of fcomp (for example ``git worktree add /tmp/before 9f0fa93``,
 the code before issue 15's work on short runs; warm its kernels first with
-``PYTHONPATH=/tmp/before python -m fcomp.warm``). Each repetition runs one fresh process
+``PYTHONPATH=/tmp/before python -m fcomp.sim.warm``). Each repetition runs one fresh process
 per checkout, alternating A B A B; each process takes Table 2's runs one after the other,
 as a sweep in one process does, and times per run (ms, medians over the runs):
 
 - kernel: the kernel's own time (simulate()'s wall_time);
 - simulate_rest: simulate() minus the kernel's own time (parameters, packing, the log's
   columns);
-- metrics_row: the metrics (fcomp.metrics.result_metrics) and the row (make_row);
+- metrics_row: the metrics (fcomp.sim.metrics.result_metrics) and the row (make_row);
 - response: the response file (store.write_response);
 - row: the row file (store.write_run), each in a fresh path, as in a sweep.
 
@@ -34,13 +34,14 @@ ROOT = Path(__file__).resolve().parents[1]
 CHILD = r"""
 import json, statistics, sys, tempfile, time
 from pathlib import Path
-from fcomp import config, store
-from fcomp.metrics import RESPONSE_COLUMNS, result_metrics
-from fcomp.simulate import simulate
+from fcomp.experiment import config
+from fcomp.sweep import store
+from fcomp.sim.metrics import RESPONSE_COLUMNS, result_metrics
+from fcomp.sim.simulate import simulate
 try:
-    from fcomp.task import make_row
-except ImportError:  # before fcomp/task.py
-    from fcomp.runner import _row as make_row
+    from fcomp.sweep.task import make_row
+except ImportError:  # before fcomp/sweep/task.py
+    from fcomp.sweep.runner import _row as make_row
 runs = config.load(Path(sys.argv[1])).runs[: int(sys.argv[2]) + 1]
 parts = {k: [] for k in ("kernel", "simulate_rest", "metrics_row", "response", "row")}
 with tempfile.TemporaryDirectory() as out:

@@ -47,7 +47,7 @@ REF_STEP = 2e-6
 def runs_of(table: str, method: str, h: float, cases=None):
     """(label, params, conventions) of every run of a table (of its ``cases`` only, if
     given) with the method and step h."""
-    from fcomp import config
+    from fcomp.experiment import config
 
     exp = config.load(ROOT / "configs" / f"{table}.toml",
                       base={"solver.method": method, "solver.step": h})
@@ -58,7 +58,7 @@ def runs_of(table: str, method: str, h: float, cases=None):
 def measure(job):
     """One simulation: (label, status, metrics of TOL, CPU s per simulated s, events)."""
     from fcomp import simulate
-    from fcomp.metrics import result_metrics
+    from fcomp.sim.metrics import result_metrics
 
     label, params, conventions = job
     c0 = time.process_time()

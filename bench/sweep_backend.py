@@ -5,17 +5,17 @@
 Each sweep runs in a fresh interpreter, as ``fcomp sweep`` does (the kernel already in
 numba's cache), over n Coulomb runs of Table 1's defaults (40 s at h = 1e-4, 400,000 RK4
 steps each): with ``sequential`` (in the driver), ``loky`` on 2 workers, and ``auto``.
-The sweep's wall time is timed inside the child, from the call of fcomp.runner.sweep to
+The sweep's wall time is timed inside the child, from the call of fcomp.sweep.runner.sweep to
 its return (interpreter start and imports are the same for all three); in one process it
 includes loading the kernel from numba's cache (L, timed apart by a warm-up in the
 sequential children), on workers the workers' start and their loading it. The
 repetitions of all sizes and backends are interleaved, medians quoted.
 
-It also derives what fcomp.backends.WORKER_START_S stands for. With W the sequential
+It also derives what fcomp.sweep.backends.WORKER_START_S stands for. With W the sequential
 sweep's time less L: the workers' start S = loky - W/2 at the smallest size; their
 parallel efficiency e = W / (2 (loky - S)) at the largest; loky is then the faster for
 W > W* = (S - L) / (1 - 1 / (2 e)). auto compares the runs' expected cost C
-(fcomp.backends.expected_cost, in idle-core seconds) with the threshold as C/2 > T on 2
+(fcomp.sweep.backends.expected_cost, in idle-core seconds) with the threshold as C/2 > T on 2
 workers, so the T that matches this machine is C*/2, C* the expected cost of W* (at the
 largest size's ratio C/W). Writes bench/results/sweep_backend.json.
 """
@@ -33,9 +33,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 CHILD = r"""
 import json, sys, tempfile, time
-from fcomp import config
-from fcomp.runner import sweep
-from fcomp.warm import warm_up
+from fcomp.experiment import config
+from fcomp.sweep.runner import sweep
+from fcomp.sim.warm import warm_up
 n, backend = int(sys.argv[1]), sys.argv[2]
 exp = config.from_dict({"name": "small", "base": {"friction.model": "coulomb"},
                         "sweep": [{"observer.k": [1 + 0.1 * i for i in range(n)]}],
@@ -45,7 +45,7 @@ if backend == "sequential":  # the kernel's load, which the sweep would otherwis
     t0 = time.perf_counter()
     warm_up()
     load = time.perf_counter() - t0
-from fcomp.backends import expected_cost
+from fcomp.sweep.backends import expected_cost
 with tempfile.TemporaryDirectory() as out:
     t0 = time.perf_counter()
     s = sweep(exp, out, jobs=2, backend=backend)
@@ -84,7 +84,7 @@ def main() -> None:
     for n in args.sizes:
         print(f"| {n} | {med[(n, 'sequential')]:.2f} | {med[(n, 'loky')]:.2f} | "
               f"{med[(n, 'auto')]:.2f} | {used[n]} |")
-    from fcomp.backends import WORKER_START_S
+    from fcomp.sweep.backends import WORKER_START_S
 
     n0, n1 = args.sizes[0], args.sizes[-1]
     load = statistics.median(loads)
@@ -96,7 +96,7 @@ def main() -> None:
     print(f"\nkernel load in one process L = {load:.2f} s; workers' start S = {start:.2f} s "
           f"(at {n0} runs); their efficiency e = {eff:.2f} (at {n1}); workers faster from "
           f"W* = {w_star:.1f} s of runs; T matching this machine {threshold:.2f} s "
-          f"(fcomp.backends.WORKER_START_S = {WORKER_START_S})")
+          f"(fcomp.sweep.backends.WORKER_START_S = {WORKER_START_S})")
     out = ROOT / "bench" / "results" / "sweep_backend.json"
     out.write_text(json.dumps({"repeat": args.repeat, "median_wall_s": {
         f"{n}:{b}": v for (n, b), v in med.items()}, "auto_chose": used,

@@ -21,9 +21,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 CHILD = r"""
 import dataclasses, json, sys, time
-from fcomp import config
-from fcomp.runner import sweep
-from fcomp.warm import warm_up
+from fcomp.experiment import config
+from fcomp.sweep.runner import sweep
+from fcomp.sim.warm import warm_up
 n, backend, out = int(sys.argv[1]), sys.argv[2], sys.argv[3]
 exp = config.load(sys.argv[4])
 exp = dataclasses.replace(exp, runs=exp.runs[:n])

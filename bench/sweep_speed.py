@@ -50,7 +50,7 @@ CEILING_CONFIGS = {"table2": "table2.toml", "table3": "table3.toml"}
 
 
 def experiments() -> dict:
-    from fcomp import config as cfg
+    from fcomp.experiment import config as cfg
 
     t2 = cfg.load(ROOT / "configs" / "table2.toml")
     t3 = cfg.load(ROOT / "configs" / "table3.toml")
@@ -60,24 +60,24 @@ def experiments() -> dict:
 
 
 def one_sweep(exp, jobs: int):
-    from fcomp import store
-    from fcomp.runner import sweep
+    from fcomp.sweep import store
+    from fcomp.sweep.runner import sweep
 
     with tempfile.TemporaryDirectory() as out:
         t0 = time.perf_counter()
         s = sweep(exp, out, jobs=jobs, backend="loky")  # workers, as measured before "auto"
         wall = time.perf_counter() - t0
         df, _ = store.read_table(s.out / "metrics.parquet")
-    from fcomp.registry import METRIC_NAMES
+    from fcomp.model.registry import METRIC_NAMES
 
     df = df.sort_values("run_hash").reset_index(drop=True)
     return wall, float(df["wall_time"].sum()), df[["run_hash", *METRIC_NAMES]]
 
 
 def per_run_overhead(exp) -> float:
-    from fcomp import store
-    from fcomp.runner import run_one
-    from fcomp.simulate import simulate
+    from fcomp.sweep import store
+    from fcomp.sweep.runner import run_one
+    from fcomp.sim.simulate import simulate
 
     total = kernel = 0.0
     with tempfile.TemporaryDirectory() as out:
@@ -85,7 +85,7 @@ def per_run_overhead(exp) -> float:
             kernel += simulate(run.params).wall_time
             t0 = time.perf_counter()
             row, response, _ = run_one(run)
-            if response is not None:  # as a sweep keeps it (fcomp.runner._Work.persist)
+            if response is not None:  # as a sweep keeps it (fcomp.sweep.runner._Work.persist)
                 store.write_response(Path(out), row["run_hash"], response)
             store.write_run(Path(out), row)
             total += time.perf_counter() - t0
@@ -106,15 +106,15 @@ def per_run_parts(exp) -> dict[str, float]:
 def response_formats(exp, reps: int = 30) -> dict[str, dict[str, float]]:
     """Time (median ms) and size (kB) of one Table 2 response file, as fcomp writes it and
     in the format it wrote before (zstd, with dictionaries and statistics), both written
-    the same way (fcomp.store._small_write), so that the formats alone differ."""
+    the same way (fcomp.sweep.store._small_write), so that the formats alone differ."""
 
 
     import numpy as np
     import pyarrow as pa
 
-    from fcomp import store
-    from fcomp.metrics import RESPONSE_COLUMNS
-    from fcomp.simulate import simulate
+    from fcomp.sweep import store
+    from fcomp.sim.metrics import RESPONSE_COLUMNS
+    from fcomp.sim.simulate import simulate
 
     result = simulate(exp.runs[0].params)
     response = {k: result.data[k] for k in RESPONSE_COLUMNS}
@@ -146,8 +146,8 @@ def response_formats(exp, reps: int = 30) -> dict[str, dict[str, float]]:
 CEILING_SCRIPT = """
 import sys, time
 from pathlib import Path
-from fcomp import config
-from fcomp.simulate import simulate
+from fcomp.experiment import config
+from fcomp.sim.simulate import simulate
 params = [r.params for r in config.load(Path(sys.argv[1])).runs]
 simulate(params[0])
 print("ready", flush=True)
@@ -230,7 +230,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    from fcomp.warm import warm_up
+    from fcomp.sim.warm import warm_up
 
     warm_up(None, {"rk4", "rk4_events"})  # both kernels in this process, for 1 worker
     exps = experiments()

@@ -11,16 +11,14 @@ use, so that the command line starts without compiling or importing the kernel.
 from __future__ import annotations
 
 import importlib
-import sys
-import types
 
 #: Public names and the modules that define them, imported on first access.
 _LAZY = {
     "ParameterError": "fcomp.errors",
-    "SimParams": "fcomp.params",
-    "make_params": "fcomp.params",
-    "SimResult": "fcomp.simulate",
-    "simulate": "fcomp.simulate",
+    "SimParams": "fcomp.model.params",
+    "make_params": "fcomp.model.params",
+    "SimResult": "fcomp.sim.simulate",
+    "simulate": "fcomp.sim.simulate",
 }
 
 __all__ = [*_LAZY, "__version__"]
@@ -49,17 +47,3 @@ def __getattr__(name: str):
 
 def __dir__() -> list[str]:
     return sorted({*globals(), *_LAZY})
-
-
-class _Package(types.ModuleType):
-    """Importing the submodule fcomp.simulate binds it as the package's attribute
-    ``simulate``; the package keeps the function of that name instead (as it did when the
-    function was imported eagerly), so ``from fcomp import simulate`` is always the function."""
-
-    def __setattr__(self, name: str, value) -> None:
-        if name in _LAZY and isinstance(value, types.ModuleType):
-            return
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package

@@ -26,7 +26,7 @@ from typing import Annotated, Literal, Optional
 import typer
 
 import fcomp
-from fcomp.registry import BACKENDS, FIGURE_STYLES, METRIC_NAMES, REPORT_FORMATS
+from fcomp.model.registry import BACKENDS, FIGURE_STYLES, METRIC_NAMES, REPORT_FORMATS
 
 app = typer.Typer(
     help="Simulate, sweep and reproduce adaptive friction compensation with measurement delay.",
@@ -196,12 +196,12 @@ def _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, onl
                    dry_run, quiet, verbose, responses, check_step, check_conditioning=False,
                    sweep_=()) -> None:
     """The work of ``fcomp sweep`` (its options as they came in)."""
-    from fcomp import config as cfg
-    from fcomp.console import SweepProgress, dry_run as listing
+    from fcomp.experiment import config as cfg
+    from fcomp.sweep.console import SweepProgress, dry_run as listing
     from fcomp.errors import ParameterError
-    from fcomp.overrides import parse_only, parse_sets, parse_sweeps
-    from fcomp.runner import check_runs, plan, sweep as run_sweep
-    from fcomp.selection import select
+    from fcomp.experiment.overrides import parse_only, parse_sets, parse_sweeps
+    from fcomp.sweep.runner import check_runs, plan, sweep as run_sweep
+    from fcomp.experiment.selection import select
 
     try:
         whole = cfg.load(config, base=parse_sets(set_) or None,
@@ -210,7 +210,7 @@ def _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, onl
         exp = select(whole, selection)
         checks = check_runs(exp.runs, check_step, check_conditioning)
         if dry_run:
-            from fcomp.backends import effective_jobs
+            from fcomp.sweep.backends import effective_jobs
 
             effective_jobs(jobs)  # a --jobs the sweep would refuse is refused here too
             states = plan(exp.runs, out / exp.name, force, timeseries).states()
@@ -312,14 +312,14 @@ def tune(
     """
     import shutil
 
-    from fcomp import config as cfg
-    from fcomp.console import TuneProgress
+    from fcomp.experiment import config as cfg
+    from fcomp.sweep.console import TuneProgress
     from fcomp.errors import ParameterError
-    from fcomp.overrides import parse_only
-    from fcomp.selection import select
-    from fcomp.tune import TuneSpec, tune as run_tune
-    from fcomp.tune_report import render_tuned
-    from fcomp.tuned import TUNED_FILE
+    from fcomp.experiment.overrides import parse_only
+    from fcomp.experiment.selection import select
+    from fcomp.studies.tune import TuneSpec, tune as run_tune
+    from fcomp.report.tune_report import render_tuned
+    from fcomp.studies.tuned import TUNED_FILE
 
     if quiet and verbose:
         _fail("--quiet and --verbose: choose one")
@@ -372,9 +372,9 @@ def report(
     import shutil
 
     from fcomp.errors import ParameterError
-    from fcomp.report import find_results, report as make_report
+    from fcomp.report.tables import find_results, report as make_report
 
-    from fcomp.tuned import find_tuned
+    from fcomp.studies.tuned import find_tuned
 
     if results.is_file() and not find_tuned(results):
         _fail(f"{results}: not a tuning result (fcomp tune); for a sweep's tables give its "
@@ -395,8 +395,8 @@ def report(
 def _say_partial(results: Path) -> int:
     """A warning line for each table under ``results`` that lacks runs of its config; how
     many."""
-    from fcomp.report import find_results
-    from fcomp.store import is_complete
+    from fcomp.report.tables import find_results
+    from fcomp.sweep.store import is_complete
 
     partial = [t for t in find_results(results) if not is_complete(t)]
     for t in partial:
@@ -420,7 +420,7 @@ def check(
     Example: fcomp check new-results --baseline results
     """
     from fcomp.errors import ParameterError
-    from fcomp.reproduce import check as run_check
+    from fcomp.report.reproduce import check as run_check
 
     try:
         lines, regressions = run_check(results, baseline, every=all_cells)
@@ -459,14 +459,14 @@ def run(
 
     Example: fcomp run table2 --case heun --set observer.k=5 --set measurement.delay=0.3
     """
-    from fcomp import config as cfg
+    from fcomp.experiment import config as cfg
     from fcomp.errors import ParameterError
-    from fcomp.metrics import result_metrics
-    from fcomp.overrides import parse_sets
-    from fcomp.plot import check_figure_path, run_figure
-    from fcomp.provenance import provenance
-    from fcomp.simulate import simulate
-    from fcomp.store import check_series_path, write_series
+    from fcomp.sim.metrics import result_metrics
+    from fcomp.experiment.overrides import parse_sets
+    from fcomp.report.plot import check_figure_path, run_figure
+    from fcomp.sweep.provenance import provenance
+    from fcomp.sim.simulate import simulate
+    from fcomp.sweep.store import check_series_path, write_series
 
     if t_max is not None and whole:
         _fail("--t-max and --whole: choose one")
@@ -492,9 +492,9 @@ def run(
                        *(f"{k} = {v}" for k, v in sets.items())])
     with _interrupts():
         result = simulate(params)
-        try:  # each file whole or not at all (fcomp.store.atomic_file)
+        try:  # each file whole or not at all (fcomp.sweep.store.atomic_file)
             if timeseries is not None:
-                from fcomp.packing import LOG_MEANING
+                from fcomp.sim.packing import LOG_MEANING
 
                 write_series(timeseries, result.data,
                              {"run": title, "provenance": provenance(),
@@ -550,7 +550,7 @@ def plot_cmd(
 
     Example: fcomp plot results/table2 --metric settling_time --x measurement.delay --hue case
     """
-    from fcomp.tuned import TUNED_FILE, find_tuned, is_tuning
+    from fcomp.studies.tuned import TUNED_FILE, find_tuned, is_tuning
 
     target = Path(source)
     tunings = ([target] if is_tuning(target) else [] if target.is_file()
@@ -561,7 +561,7 @@ def plot_cmd(
                           for p in tunings)
         _fail(f"{source}: holds {len(tunings)} tuning results; name one: {names}")
     if tunings:
-        from fcomp.tune_plot import tuning_figure
+        from fcomp.report.tune_plot import tuning_figure
 
         tuned = tunings[0]
         for option, value in (("--metric", metric), ("--x", x), ("--y", y), ("--hue", hue),
@@ -577,8 +577,8 @@ def plot_cmd(
         return
     with _figure_errors():
         if (target / "metrics.parquet").is_file() or target.suffix == ".parquet":
-            from fcomp.overrides import parse_only
-            from fcomp.sweep_plot import metric_figure, only_rows, read_metrics
+            from fcomp.experiment.overrides import parse_only
+            from fcomp.report.sweep_plot import metric_figure, only_rows, read_metrics
 
             if metric is None or x is None:
                 _fail(f"{source}: a results directory: give --metric and --x")
@@ -588,8 +588,8 @@ def plot_cmd(
             path = metric_figure(df, meta, metric, x, out or where / f"{metric}-{x}.png",
                                  hue=hue, y=y, logy=logy, only=chosen, style=style)
         else:
-            from fcomp import config as cfg
-            from fcomp.plot import figure
+            from fcomp.experiment import config as cfg
+            from fcomp.report.plot import figure
 
             for option, value in (("--metric", metric), ("--x", x), ("--y", y),
                                   ("--hue", hue), ("--only", only), ("--logy", logy)):
@@ -629,8 +629,8 @@ def show_cmd(
     Example: fcomp show tmp/table2 --only case=heun --only measurement.delay=0.2
     --signals x,e --out tmp/heun.png
     """
-    from fcomp.overrides import parse_only
-    from fcomp.show import parse_signals, show_figure
+    from fcomp.experiment.overrides import parse_only
+    from fcomp.report.show import parse_signals, show_figure
 
     if t_max is not None and not t_max > 0:
         _fail(f"--t-max: must be positive (got {t_max:g})")
@@ -657,10 +657,10 @@ def clean_cmd(
 
     Example: fcomp clean results --delete
     """
-    from fcomp import config as cfg
-    from fcomp import outdir, store
+    from fcomp.experiment import config as cfg
+    from fcomp.sweep import outdir, store
     from fcomp.errors import ParameterError
-    from fcomp.report import find_results
+    from fcomp.report.tables import find_results
 
     found = find_results(results)
     if not found:
@@ -711,8 +711,8 @@ def params_cmd(
     """
     import shutil
 
-    from fcomp.catalog import listing
-    from fcomp.schema import config_schema
+    from fcomp.model.catalog import listing
+    from fcomp.experiment.schema import config_schema
     from fcomp.errors import ParameterError
 
     if json_schema:
@@ -747,7 +747,7 @@ def info_cmd(
     import shutil
 
     from fcomp.errors import ParameterError
-    from fcomp.info import describe
+    from fcomp.report.info import describe
 
     if width is None:
         width = shutil.get_terminal_size((100, 24)).columns
@@ -767,7 +767,7 @@ def configs_cmd() -> None:
     """
     import tomllib
 
-    from fcomp.config import shipped
+    from fcomp.experiment.config import shipped
 
     known = shipped()
     width = max(map(len, known))

@@ -7,7 +7,7 @@ the shared settings below; the output is committed.
 
 from pathlib import Path
 
-from fcomp.paper import published
+from fcomp.model.paper import published
 
 ROOT = Path(__file__).resolve().parents[1]
 #: friction model, solver method and step per table: the event-located method at the

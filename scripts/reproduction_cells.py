@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from fcomp import config
-from fcomp.paper import TOLERANCE
-from fcomp.reproduce import paper_cells
-from fcomp.simulate import simulate
+from fcomp.experiment import config
+from fcomp.model.paper import TOLERANCE
+from fcomp.report.reproduce import paper_cells
+from fcomp.sim.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -72,8 +72,8 @@ def bound_hits(name: str) -> dict[tuple, bool]:
 def step_spread(root: Path, name: str) -> dict[tuple, dict[str, float]]:
     """(case, k, T_d) -> |metric(h) - metric(h/2)|, from the step differences the committed
     results hold (they are swept with --check-conditioning, whose runs include h/2)."""
-    from fcomp import store
-    from fcomp.stepcheck import SUFFIX
+    from fcomp.sweep import store
+    from fcomp.experiment.stepcheck import SUFFIX
 
     df, _ = store.read_table(root / name / "metrics.parquet")
     out = {}

@@ -1,10 +1,10 @@
 """The blocks of Figure 1 one at a time, against answers known independently of fcomp.
 
-Each block's tests are parametrized over its registry (fcomp.registry) and look its
+Each block's tests are parametrized over its registry (fcomp.model.registry) and look its
 expected behaviour up in an oracle table written here from the paper's equations; a new
 registered variant without an oracle fails test_every_registered_variant_has_an_oracle.
 The functions tested are the ones the kernel runs (the dispatchers take the kernel's
-parameter tuple, built here with fcomp.packing.pack).
+parameter tuple, built here with fcomp.sim.packing.pack).
 
 Predictors: the filter states are integrated here (scipy solve_ivp on the blocks' plain-Python
 ``py_func``) for v_o = sin(w t), and the output after the transient is compared with the
@@ -23,9 +23,9 @@ from hypothesis import strategies as st
 from scipy import integrate, signal
 
 from fcomp import make_params, simulate
-from fcomp.blocks import delay, friction, observer, predictor, reference
-from fcomp.packing import pack
-from fcomp.registry import DELAY_INTERP, FRICTION, G_FUNCTION, PREDICTOR, REFERENCE
+from fcomp.sim.blocks import delay, friction, observer, predictor, reference
+from fcomp.sim.packing import pack
+from fcomp.model.registry import DELAY_INTERP, FRICTION, G_FUNCTION, PREDICTOR, REFERENCE
 
 # --------------------------------------------------------------------------------------
 # Velocity predictors

@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from fcomp import __version__
 from fcomp.cli import app
-from fcomp.params import flatten
+from fcomp.model.params import flatten
 
 runner = CliRunner()
 
@@ -99,7 +99,7 @@ BAD_VALUES = ['-1', '0', '"abc"', 'true', '[1, 2]', '{ a = 1 }', 'nan', '-inf', 
 @given(key=st.sampled_from(KEYS), value=st.sampled_from(BAD_VALUES),
        where=st.sampled_from(["base", "sweep", "cases"]))
 def test_random_invalid_configs_exit_2_without_traceback(tmp_path, key, value, where):
-    import fcomp.config as cfg
+    import fcomp.experiment.config as cfg
 
     text = {"base": f'name = "p"\n[base]\n"{key}" = {value}\n',
             "sweep": f'name = "p"\n[[sweep]]\n"{key}" = [{value}]\n',

@@ -11,11 +11,11 @@ import time
 import pytest
 from typer.testing import CliRunner
 
-from fcomp import config
+from fcomp.experiment import config
 from fcomp.cli import app
-from fcomp.console import SweepProgress
+from fcomp.sweep.console import SweepProgress
 
-sim = importlib.import_module("fcomp.simulate")
+sim = importlib.import_module("fcomp.sim.simulate")
 QUICK = {"solver.horizon": 0.05, "solver.step": 1e-3, "measurement.delay": 0.0}
 
 
@@ -23,10 +23,10 @@ QUICK = {"solver.horizon": 0.05, "solver.step": 1e-3, "measurement.delay": 0.0}
 def uncached(monkeypatch):
     """As if numba's cache held no kernel and none had been looked at in this process (the
     kernels are in fact loaded: nothing compiles, only the notice is tested)."""
-    import fcomp.jit
+    import fcomp.sim.jit
 
     monkeypatch.setattr(sim, "_checked", set())
-    monkeypatch.setattr(fcomp.jit, "in_cache", lambda dispatcher, args: False)
+    monkeypatch.setattr(fcomp.sim.jit, "in_cache", lambda dispatcher, args: False)
     monkeypatch.setattr(sim, "compile_notice", sim._print_notice)
 
 
@@ -40,10 +40,10 @@ def test_a_library_call_that_compiles_says_so_once(uncached, capsys):
 
 
 def test_a_kernel_in_the_cache_is_not_announced(monkeypatch, capsys):
-    import fcomp.jit
+    import fcomp.sim.jit
 
     monkeypatch.setattr(sim, "_checked", set())
-    monkeypatch.setattr(fcomp.jit, "in_cache", lambda dispatcher, args: True)
+    monkeypatch.setattr(fcomp.sim.jit, "in_cache", lambda dispatcher, args: True)
     sim.simulate(QUICK)
     assert capsys.readouterr().err == ""
 
@@ -56,7 +56,7 @@ def test_fcomp_run_announces_the_compile(uncached):
 
 
 def test_plain_progress_keeps_printing_while_compiling(small_config):
-    from fcomp.warm import COMPILING
+    from fcomp.sim.warm import COMPILING
 
     stream = io.StringIO()
     with SweepProgress(config.load(small_config), "plain", stream=stream, every=0.05) as shown:
@@ -90,11 +90,11 @@ def test_quiet_progress_says_nothing_of_compiling(small_config):
 
 
 def test_the_install_step_says_compiling_only_for_what_it_compiles(monkeypatch, capsys):
-    """python -m fcomp.warm: nothing compiles when the cache holds both kernels, and then
+    """python -m fcomp.sim.warm: nothing compiles when the cache holds both kernels, and then
     it says so instead of 'compiling' (issue 23)."""
-    import fcomp.warm
+    import fcomp.sim.warm
 
-    monkeypatch.setattr(fcomp.warm, "cached", lambda method: True)
-    fcomp.warm.main()
+    monkeypatch.setattr(fcomp.sim.warm, "cached", lambda method: True)
+    fcomp.sim.warm.main()
     assert capsys.readouterr().out == ("fcomp: kernels already compiled for this machine "
                                        "(numba's cache)\n")

@@ -15,16 +15,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fcomp import config
-from fcomp.conditioning import (CAUSE, CONDITIONED, PERTURBATIONS, REST_READING, perturbed,
-                                spread, with_spreads)
-from fcomp.metrics import result_metrics
-from fcomp.packing import pack
-from fcomp.params import make_params
-from fcomp.report import report
-from fcomp.reproduce import check
-from fcomp.runner import sweep
-from fcomp.simulate import simulate
+from fcomp.experiment import config
+from fcomp.experiment.conditioning import (CAUSE, CONDITIONED, PERTURBATIONS, REST_READING,
+                                           perturbed, spread, with_spreads)
+from fcomp.sim.metrics import result_metrics
+from fcomp.sim.packing import pack
+from fcomp.model.params import make_params
+from fcomp.report.tables import report
+from fcomp.report.reproduce import check
+from fcomp.sweep.runner import sweep
+from fcomp.sim.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 TABLE2 = ROOT / "configs" / "table2.toml"
@@ -32,7 +32,7 @@ TOL = {"rise_time": 0.01, "settling_time": 0.01, "steady_state": 1e-3}
 
 
 def _cell(case: str, k: float, delay: float, **sets):
-    """Parameters and metric conventions of a Table 2 cell (fcomp.config.single)."""
+    """Parameters and metric conventions of a Table 2 cell (fcomp.experiment.config.single)."""
     return config.single(TABLE2, {"observer.k": k, "measurement.delay": delay, **sets},
                          case=case)
 
@@ -184,7 +184,7 @@ def test_the_sign_variants_tend_to_the_printed_law_on_a_conditioned_run(sign):
     ("tanh", 1e-3, math.tanh(1.0)), ("tanh", -2e-3, -math.tanh(2.0)), ("tanh", 0.0, 0.0),
 ])
 def test_compensation_sign(sign, v, expected):
-    from fcomp.blocks.observer import compensation_sign
+    from fcomp.sim.blocks.observer import compensation_sign
 
     p = pack(make_params({"observer.sign": sign, "observer.sign_eps": 1e-3}))
     assert compensation_sign(p, v) == pytest.approx(expected, rel=1e-15)

@@ -9,7 +9,7 @@ import pytest
 from scipy import integrate, signal
 
 from fcomp import ParameterError, make_params, simulate
-from fcomp.blocks.friction import lugre_force, lugre_steady_force, lugre_zdot
+from fcomp.sim.blocks.friction import lugre_force, lugre_steady_force, lugre_zdot
 
 NO_FRICTION = {"friction.model": "none", "observer.compensation": False}
 
@@ -161,8 +161,8 @@ def test_adaptation_gain_multiplies_the_rate_of_eq32():
     """observer.gamma = M is the reading of eq. (32) fed with u instead of u/M: every rate
     of z is gamma times the law's (the cancellation behind Lemma 1 then no longer holds, so
     it is a candidate reading of the paper's runs, not an estimator)."""
-    from fcomp.blocks.observer import observer_rate
-    from fcomp.packing import pack
+    from fcomp.sim.blocks.observer import observer_rate
+    from fcomp.sim.packing import pack
 
     one, five = (pack(make_params({"observer.gamma": g, "observer.k": 3.0})) for g in (1.0, 5.0))
     for v_hat, u, a_hat, s in ((0.3, 12.0, 0.5, 1.0), (-0.02, -40.0, 0.9, -1.0), (0.0, 3.0, 0.1, 0.0)):

@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from fcomp import store
+from fcomp.sweep import store
 from fcomp.cli import app
 
 distributed = pytest.importorskip("dask.distributed")
@@ -38,14 +38,14 @@ def test_dask_cluster_matches_loky_and_resumes(small_config, tmp_path):
 
 def test_local_cluster_workers_open_no_client_of_their_own():
     """joblib's wrapper of a task opens a Client on the worker unless fcomp's preload is
-    there (fcomp.workers._no_worker_client: the teardown of those clients after an interrupt
+    there (fcomp.sweep.workers._no_worker_client: the teardown of those clients after an interrupt
     printed on the driver's stderr); with it the driver's client is the scheduler's only
     one. Two workers: on one, joblib would run the calls in the driver."""
     import joblib
 
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   host="127.0.0.1", dashboard_address=None,
-                                  preload=["fcomp.workers"]) as cluster, \
+                                  preload=["fcomp.sweep.workers"]) as cluster, \
             distributed.Client(cluster) as client:
         with joblib.parallel_config(backend="dask"):
             assert joblib.Parallel(n_jobs=-1)(joblib.delayed(abs)(-i) for i in range(3)) \

@@ -180,8 +180,8 @@ def test_reproduction_counts_are_those_of_the_committed_results():
     """README's and docs/reproduction.md's counts against results/: cells with one value
     under the conditioning check, those within tolerance (per metric), the cells with no
     single value and how many of them hold the paper's value, and the runs without one."""
-    from fcomp.reproduce import paper_cells
-    from fcomp.store import read_table
+    from fcomp.report.reproduce import paper_cells
+    from fcomp.sweep.store import read_table
 
     metrics = ("rise_time", "settling_time", "steady_state")
     cells = paper_cells(COMMITTED)
@@ -218,7 +218,7 @@ def test_reproduction_counts_are_those_of_the_committed_results():
     m = re.search(r"In Table 2, (\d+) of the\s+42 runs have no single value, in Table 3 (\d+)",
                   summary)
     assert m and (int(m[1]), int(m[2])) == (ill_runs["table2"], ill_runs["table3"])
-    from fcomp.stepcheck import SUFFIX, STEP_TOLERANCE
+    from fcomp.experiment.stepcheck import SUFFIX, STEP_TOLERANCE
 
     moved = {t: df[[m + SUFFIX for m in STEP_TOLERANCE]].abs().gt(
         pd.Series({m + SUFFIX: tol for m, tol in STEP_TOLERANCE.items()})).any(axis=1)
@@ -257,7 +257,7 @@ def test_readme_speed_numbers_are_the_benchmark_file():
 
 
 def test_readme_table3_size_is_the_config():
-    from fcomp.config import load
+    from fcomp.experiment.config import load
 
     exp = load(ROOT / "configs" / "table3.toml")
     steps = exp.runs[0].params.solver.horizon / exp.runs[0].params.solver.step
@@ -267,7 +267,7 @@ def test_readme_table3_size_is_the_config():
 
 
 def test_configs_md_csv_columns_are_the_report_header():
-    from fcomp.report import report
+    from fcomp.report.tables import report
 
     header = report(COMMITTED / "table2", "csv", None).splitlines()[0].split(",")
     text = " ".join((ROOT / "docs" / "configs.md").read_text().split())
@@ -284,7 +284,7 @@ def test_toml_examples_are_valid():
     """Every TOML block parses; one with a ``name`` is a whole config and loads."""
     import tomllib
 
-    from fcomp.config import from_dict
+    from fcomp.experiment.config import from_dict
 
     for path in DOCS:
         for lang, text in blocks(path):
@@ -346,8 +346,8 @@ def test_candidate_table_committed_row_is_the_committed_results():
     """docs/reproduction.md's whole-table comparison counts every cell by its run's own
     value (scripts/studies/candidates.py sweeps without the conditioning check): its
     'committed' row against results/, per table and metric."""
-    from fcomp.paper import TOLERANCE
-    from fcomp.reproduce import paper_cells
+    from fcomp.model.paper import TOLERANCE
+    from fcomp.report.reproduce import paper_cells
 
     cells = paper_cells(COMMITTED)
     own = {}

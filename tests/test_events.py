@@ -10,9 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fcomp import config, simulate
-from fcomp.metrics import result_metrics
-from fcomp.registry import METHOD
+from fcomp import simulate
+from fcomp.experiment import config
+from fcomp.sim.metrics import result_metrics
+from fcomp.model.registry import METHOD
 
 M, FC, FS, FV = 5.0, 4.0, 4.7, 0.4  # Table 1
 OPEN_LOOP = {"solver.method": "rk4_events", "controller.form": "open_loop",

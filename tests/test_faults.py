@@ -28,7 +28,7 @@ import pyarrow.feather as feather
 import pyarrow.parquet as pq
 import pytest
 
-from fcomp import store
+from fcomp.sweep import store
 
 pytestmark = pytest.mark.slow
 
@@ -160,9 +160,9 @@ def test_a_run_file_damaged_anywhere_is_refused_or_read_never_a_crash(tmp_path):
     row of that run reads as that row: the check is of form, not of content."""
     import warnings
 
-    from fcomp import config
-    from fcomp.metrics import empty_metrics
-    from fcomp.task import make_row
+    from fcomp.experiment import config
+    from fcomp.sim.metrics import empty_metrics
+    from fcomp.sweep.task import make_row
 
     run = config.load(Path(__file__).resolve().parents[1] / "configs" / "table2.toml").runs[5]
     row = make_row(run, empty_metrics(), "ok", "", math.nan, 0.0)
@@ -302,7 +302,7 @@ def _wait_running(proc: subprocess.Popen, seconds: float) -> None:
 LEAKING_DRIVER = """
 import contextlib, os, signal, sys
 from joblib.externals.loky import get_reusable_executor
-from fcomp.workers import children_ignore_ctrl_c
+from fcomp.sweep.workers import children_ignore_ctrl_c
 with children_ignore_ctrl_c() if sys.argv[1] == "fcomp" else contextlib.nullcontext():
     executor = get_reusable_executor(max_workers=1)
     executor.submit(abs, -1).result()
@@ -382,7 +382,7 @@ def test_sigint_during_a_dask_sweep_ends_with_exit_130_and_its_line(tmp_path):
 
 def test_sigint_during_a_dask_sweep_is_one_line(tmp_path):
     """Nothing else on stderr: in particular no teardown noise from the workers' processes,
-    which write to the driver's stderr (fcomp.workers.dask_setup)."""
+    which write to the driver's stderr (fcomp.sweep.workers.dask_setup)."""
     code, err = _interrupted_dask_sweep(tmp_path)
     assert code == 130 and "interrupted" in one_line(err)
 
@@ -561,11 +561,11 @@ def test_two_concurrent_sweeps_compute_each_run_once(tmp_path):
 
 @pytest.mark.parametrize("method", ["rk4", "rk4_events"])
 def test_a_set_stop_flag_stops_the_kernel_at_once(method):
-    """The kernels' stop flag (fcomp.simulate.stoppable sets it on Ctrl-C): set before the
+    """The kernels' stop flag (fcomp.sim.simulate.stoppable sets it on Ctrl-C): set before the
     run, the kernel returns at its first step, status interrupted, nothing logged."""
-    from fcomp.params import make_params
-    from fcomp.registry import STATUS
-    from fcomp.simulate import kernel_call, stop_flag
+    from fcomp.model.params import make_params
+    from fcomp.model.registry import STATUS
+    from fcomp.sim.simulate import kernel_call, stop_flag
 
     run, args = kernel_call(make_params({"solver.method": method, "solver.step": 1e-3}))
     stop = stop_flag()

@@ -23,9 +23,10 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from fcomp import config, store
+from fcomp.experiment import config
+from fcomp.sweep import store
 from fcomp.cli import app
-from fcomp.runner import sweep
+from fcomp.sweep.runner import sweep
 
 from test_faults import FCOMP  # the console script, as a user starts it
 from test_faults import SHORT as _FOUR_RUNS
@@ -157,7 +158,8 @@ def test_clean_during_a_tuning_keeps_its_evaluations(tmp_path, monkeypatch):
     in no metrics.parquet, so a clean would delete them before the tuning reads them back.
     The clean leaves the directory alone and the tuning ends with every evaluation read
     (before: the clean deleted them and the tuning stopped on 'was not persisted')."""
-    from fcomp import runner, tune
+    from fcomp.sweep import runner
+    from fcomp.studies import tune
 
     out = tmp_path / "out"
     exp = config.load(_write(tmp_path, SHORT))
@@ -216,7 +218,7 @@ def test_a_run_lost_twice_fails_naming_it(tmp_path, monkeypatch):
     """A run file deleted after every computation (a hostile cleaner): the sweep computes it
     once more, then lists it as lost and exits 1; report and check say the table lacks a
     run (before: exit 0 with 3 of 4 rows, and a report as if whole)."""
-    from fcomp import runner
+    from fcomp.sweep import runner
 
     out = tmp_path / "out"
     cfg = _write(tmp_path, SHORT)
@@ -309,7 +311,7 @@ def _package_copy(tmp_path: Path) -> Path:
     """A copy of the fcomp package with its numba cache (modification times kept, so that
     numba takes the copied cache as fresh); returns the folder to put on PYTHONPATH."""
     import fcomp
-    from fcomp.simulate import simulate
+    from fcomp.sim.simulate import simulate
 
     simulate({"friction.model": "coulomb", "solver.horizon": 0.01})  # rk4 cached at the source
     root = tmp_path / "site"
@@ -332,7 +334,7 @@ def test_a_damaged_numba_cache_is_compiled_again_once(tmp_path, suffix):
     the next run loads the repaired cache in silence (before: an UnpicklingError traceback
     in every command until someone deleted the files)."""
     root = _package_copy(tmp_path)
-    (damaged,) = (root / "fcomp" / "__pycache__").glob(f"kernel.simulate_kernel-*.py*.{suffix}")
+    (damaged,) = (root / "fcomp" / "sim" / "__pycache__").glob(f"kernel.simulate_kernel-*.py*.{suffix}")
     data = damaged.read_bytes()
     damaged.write_bytes(data[: len(data) // 2])
     first = _run_from(root)

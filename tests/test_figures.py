@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from fcomp import config
+from fcomp.experiment import config
 from fcomp.cli import app
 from fcomp.errors import ParameterError
-from fcomp.plot import PALETTE, _keep, _styles, check_panels, coinciding, value_label
+from fcomp.report.plot import PALETTE, _keep, _styles, check_panels, coinciding, value_label
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results"
@@ -34,7 +34,7 @@ from fcomp.cli import app
 res = CliRunner().invoke(app, ["plot", {str(RESULTS / "table2")!r}, "--metric",
     "settling_time", "--x", "measurement.delay", "--hue", "case", "--out", {str(out)!r}])
 assert res.exit_code == 0, res.output
-assert "numba" not in sys.modules and "fcomp.kernel" not in sys.modules
+assert "numba" not in sys.modules and "fcomp.sim.kernel" not in sys.modules
 """
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
@@ -115,8 +115,8 @@ def test_lines_differ_in_style_by_predictor_and_in_colour_by_gain():
 def test_sweep_lines_differ_beyond_the_palette_and_the_legend_is_outside():
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    from fcomp.store import read_table
-    from fcomp.sweep_plot import build_metric_figure, line_style
+    from fcomp.sweep.store import read_table
+    from fcomp.report.sweep_plot import build_metric_figure, line_style
 
     looks = [tuple(sorted(line_style(i).items())) for i in range(63)]
     assert len(set(looks)) == 63  # 7 colours x 9 markers: none alike, colours repeat
@@ -186,8 +186,8 @@ def test_run_plot_has_a_title_units_and_refuses_unknown_types(tmp_path):
 def test_run_plot_zooms_to_the_transient_and_marks_rise_settling_and_band(tmp_path):
     from types import SimpleNamespace
 
-    from fcomp.params import SimParams
-    from fcomp.plot import transient_end
+    from fcomp.model.params import SimParams
+    from fcomp.report.plot import transient_end
 
     params = SimParams()
     run = SimpleNamespace(status="ok", t=np.linspace(0, 40, 4001), params=params)
@@ -213,7 +213,7 @@ def test_run_plot_zooms_to_the_transient_and_marks_rise_settling_and_band(tmp_pa
 
 
 def test_tuning_figure_names_objective_and_parameter_with_units(tmp_path):
-    from fcomp.tune_plot import tuning_figure
+    from fcomp.report.tune_plot import tuning_figure
 
     out = tuning_figure(RESULTS / "studies" / "tune" / "projection-table3-iae.parquet",
                         tmp_path / "t.svg")
@@ -256,8 +256,8 @@ def test_paper_style_fonts_and_one_legend_under_the_axes():
     legend entries of every panel gathered once under them."""
     from matplotlib.text import Text
 
-    from fcomp.figstyle import apply
-    from fcomp.sweep_plot import build_metric_figure, read_metrics
+    from fcomp.report.figstyle import apply
+    from fcomp.report.sweep_plot import build_metric_figure, read_metrics
 
     df, meta, _ = read_metrics(RESULTS / "table2")
     fig = apply(build_metric_figure(df, meta, "settling_time", "measurement.delay", "case"),

@@ -18,9 +18,10 @@ import pyarrow.parquet as pq
 import pytest
 from typer.testing import CliRunner
 
-from fcomp import config, store
+from fcomp.experiment import config
+from fcomp.sweep import store
 from fcomp.cli import app
-from fcomp.runner import sweep
+from fcomp.sweep.runner import sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
@@ -69,8 +70,8 @@ def test_provenance_is_in_every_file(small_config, tmp_path):
 def test_tuning_and_robustness_files_carry_the_same_record(small_config, tmp_path):
     """A tuned.parquet and the tables of a sampled sweep hold the record a sweep's tables
     hold: the same keys, the same versions, host and CPU."""
-    from fcomp.selection import select
-    from fcomp.tune import TuneSpec, tune
+    from fcomp.experiment.selection import select
+    from fcomp.studies.tune import TuneSpec, tune
 
     exp = select(config.load(small_config), {"case": ["pade1"], "observer.k": [1],
                                              "measurement.delay": [0.1]})
@@ -93,7 +94,7 @@ def test_tuning_and_robustness_files_carry_the_same_record(small_config, tmp_pat
 
 def test_parameters_that_do_not_act_are_missing(small_config, tmp_path):
     """No compensation: the predictor and the observer do not act; Coulomb friction: no
-    Stribeck velocity; exact prediction: no N (fcomp.relevance)."""
+    Stribeck velocity; exact prediction: no N (fcomp.model.relevance)."""
     s = sweep(config.load(small_config), tmp_path, backend="sequential")
     df = pd.read_parquet(s.out / "metrics.parquet")
     assert df.groupby("predictor.name").size().to_dict() == {"exact": 4, "pade1": 4}
@@ -109,7 +110,7 @@ def test_parameters_that_do_not_act_are_missing(small_config, tmp_path):
 
 
 def test_integer_parameters_are_stored_as_integers(small_config, tmp_path):
-    """measurement.seed is an int (fcomp.params): int64 in metrics.parquet, its values as
+    """measurement.seed is an int (fcomp.model.params): int64 in metrics.parquet, its values as
     swept, and null (still int64) in the runs without noise, where it does not act."""
     noisy = config.load(small_config, base={"measurement.noise_x": 1e-6},
                         sweep={"measurement.seed": [1, 2]})
@@ -159,7 +160,7 @@ def test_a_merge_in_the_writing_process_reads_what_a_new_process_reads(small_con
     """The rows a merge takes from what this process wrote (store._WRITTEN) equal those
     parsed from the files, missing values and text columns included; a file whose bytes
     changed since is read from disk, even at the same size."""
-    from fcomp.runner import execute
+    from fcomp.sweep.runner import execute
 
     exp = config.load(small_config)
     target = tmp_path / "out"
@@ -223,9 +224,9 @@ def test_a_row_kept_in_memory_equals_its_file_read_back(name, tmp_path):
     """What a merge takes from memory (store._WRITTEN) equals the file's row as Arrow reads
     it back, value for value, on a run of each paper table (their rows hold text, bools,
     missing values and NumPy floats from the metrics)."""
-    from fcomp.metrics import result_metrics
-    from fcomp.simulate import simulate
-    from fcomp.task import make_row
+    from fcomp.sim.metrics import result_metrics
+    from fcomp.sim.simulate import simulate
+    from fcomp.sweep.task import make_row
 
     run = config.load(ROOT / "configs" / f"{name}.toml").runs[5]
     result = simulate(run.params)

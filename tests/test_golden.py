@@ -35,11 +35,11 @@ def test_kernel_reproduces_golden_log_bit_for_bit(name):
 
 def test_golden_configs_use_every_registered_choice():
     """Between them the golden configurations use every name of every registered choice
-    (fcomp.registry.CHOICES: friction model, observer function and sign, predictor,
+    (fcomp.model.registry.CHOICES: friction model, observer function and sign, predictor,
     reference, controller form, method, delay interpolation), defaults included, so that a
     refactoring of any block is caught by some golden log."""
-    from fcomp.params import flatten, make_params
-    from fcomp.registry import CHOICES
+    from fcomp.model.params import flatten, make_params
+    from fcomp.model.registry import CHOICES
 
     used = {key: set() for key in CHOICES}
     for over in CONFIGS.values():

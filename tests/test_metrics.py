@@ -16,9 +16,9 @@ import pytest
 from scipy import signal
 
 from fcomp import make_params, simulate
-from fcomp.params import make_metrics
-from fcomp.metrics import result_metrics, rise_time, settling_time, step_metrics
-from fcomp.params import Metrics
+from fcomp.model.params import make_metrics
+from fcomp.sim.metrics import result_metrics, rise_time, settling_time, step_metrics
+from fcomp.model.params import Metrics
 
 DEFAULT = Metrics()  # 10-90 % rise, 2 % band, relative to the final value, last sample
 

@@ -14,10 +14,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fcomp.params import make_params
-from fcomp.registry import CHOICES, FRICTION, METHOD
-from fcomp.relevance import FRICTION_USES, unused
-from fcomp.simulate import simulate
+from fcomp.model.params import make_params
+from fcomp.model.registry import CHOICES, FRICTION, METHOD
+from fcomp.model.relevance import FRICTION_USES, unused
+from fcomp.sim.simulate import simulate
 
 M, FORCE, V0, HORIZON = 5.0, 10.0, 0.5, 1.0
 BASE = {"controller.form": "open_loop", "observer.compensation": False,

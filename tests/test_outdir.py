@@ -1,5 +1,5 @@
-"""A results directory's guards (fcomp.outdir), run files checked against their run
-(fcomp.store) and runs alone in a worker of their own (fcomp.workers), in-process (issue 12)."""
+"""A results directory's guards (fcomp.sweep.outdir), run files checked against their run
+(fcomp.sweep.store) and runs alone in a worker of their own (fcomp.sweep.workers), in-process (issue 12)."""
 
 from __future__ import annotations
 
@@ -12,10 +12,11 @@ import pyarrow as pa
 import pyarrow.feather as feather
 import pytest
 
-from fcomp import config, outdir, store
+from fcomp.experiment import config
+from fcomp.sweep import outdir, store
 from fcomp.errors import OutputError, RunFileWarning
-from fcomp.runner import run_schema, sweep
-from fcomp.workers import WorkerDied, children_ignore_ctrl_c, run_alone
+from fcomp.sweep.runner import run_schema, sweep
+from fcomp.sweep.workers import WorkerDied, children_ignore_ctrl_c, run_alone
 
 
 def _hold_claim(out, run_hash, held, release):
@@ -128,7 +129,7 @@ def test_run_files_count_only_when_they_are_their_runs(small_config, tmp_path):
 
 
 def test_a_sweep_starts_no_more_workers_than_runs(small_config, tmp_path, monkeypatch):
-    import fcomp.runner as runner
+    import fcomp.sweep.runner as runner
 
     seen = []
     real = runner._backend

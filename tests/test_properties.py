@@ -16,18 +16,10 @@ from hypothesis import strategies as st
 from scipy import signal
 
 from fcomp import ParameterError, make_params, simulate
-from fcomp.metrics import result_metrics, rise_time, settling_time, step_metrics
-from fcomp.params import Metrics, field_names
-from fcomp.registry import (
-    CONTROLLER,
-    DELAY_INTERP,
-    FRICTION,
-    G_FUNCTION,
-    MAX_PREDICTOR_ORDER,
-    METHOD,
-    PREDICTOR,
-    REFERENCE,
-)
+from fcomp.sim.metrics import result_metrics, rise_time, settling_time, step_metrics
+from fcomp.model.params import Metrics, field_names
+from fcomp.model.registry import (CONTROLLER, DELAY_INTERP, FRICTION, G_FUNCTION,
+                                  MAX_PREDICTOR_ORDER, METHOD, PREDICTOR, REFERENCE)
 
 FEW = settings(max_examples=20, deadline=None,
                suppress_health_check=[HealthCheck.too_slow])

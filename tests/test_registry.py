@@ -1,4 +1,4 @@
-"""The registries are the only source of model names (fcomp.registry): the parameter types
+"""The registries are the only source of model names (fcomp.model.registry): the parameter types
 accept exactly their keys, the codes are what the kernel branches on, and every registered
 name runs through the kernel."""
 
@@ -9,8 +9,8 @@ import typing
 import pytest
 
 from fcomp import ParameterError, make_params, simulate
-from fcomp.params import SimParams
-from fcomp.registry import CHOICES
+from fcomp.model.params import SimParams
+from fcomp.model.registry import CHOICES
 
 
 def _literal_values(dotted: str) -> tuple:

@@ -1,4 +1,4 @@
-"""The rule of fcomp.relevance checked against the simulation itself: a parameter said not
+"""The rule of fcomp.model.relevance checked against the simulation itself: a parameter said not
 to act on a run leaves the mass's motion and the control force bit for bit unchanged when
 it changes, and the parameters said to act do change them."""
 
@@ -11,9 +11,9 @@ import pytest
 
 from fcomp import simulate
 from fcomp.errors import ParameterError
-from fcomp.params import flatten, make_params
-from fcomp.registry import CHOICES
-from fcomp.relevance import FRICTION_USES, acting, unused
+from fcomp.model.params import flatten, make_params
+from fcomp.model.registry import CHOICES
+from fcomp.model.relevance import FRICTION_USES, acting, unused
 
 SHORT = {"solver.step": 1e-3, "solver.horizon": 1.5, "controller.Kp": 4.0,
          "controller.Kv": 20.0}

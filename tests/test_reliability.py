@@ -13,7 +13,7 @@ import pandas as pd
 import pyarrow.feather as feather
 import pytest
 
-from fcomp import store
+from fcomp.sweep import store
 
 pytestmark = pytest.mark.slow
 

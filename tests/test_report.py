@@ -13,11 +13,11 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from fcomp import store
+from fcomp.sweep import store
 from fcomp.cli import app
-from fcomp.paper import published
-from fcomp.report import WITHIN, number, report, result_cells
-from fcomp.layout import TableLayout
+from fcomp.model.paper import published
+from fcomp.report.tables import WITHIN, number, report, result_cells
+from fcomp.experiment.layout import TableLayout
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results"

@@ -18,10 +18,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from fcomp import config, store
-from fcomp.reproduce import check
-from fcomp.runner import sweep
-from fcomp.simulate import simulate
+from fcomp.experiment import config
+from fcomp.sweep import store
+from fcomp.report.reproduce import check
+from fcomp.sweep.runner import sweep
+from fcomp.sim.simulate import simulate
 
 pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[1]

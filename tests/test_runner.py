@@ -12,12 +12,13 @@ import pyarrow.parquet as pq
 import pytest
 from scipy import signal
 
-from fcomp import config, store
+from fcomp.experiment import config
+from fcomp.sweep import store
 from fcomp.errors import ParameterError
-from fcomp.metrics import settling_time
-from fcomp.report import report
-from fcomp.reproduce import check
-from fcomp.runner import sweep
+from fcomp.sim.metrics import settling_time
+from fcomp.report.tables import report
+from fcomp.report.reproduce import check
+from fcomp.sweep.runner import sweep
 
 
 def test_sweep_writes_typed_rows_and_paper_layout(small_config, tmp_path):
@@ -160,7 +161,7 @@ def test_report_and_check_against_the_paper(small_config, tmp_path):
 def test_error_runs_are_not_redone_by_a_timeseries_rerun(small_config, tmp_path, monkeypatch):
     """A run that fails with an error has no time series; a rerun with --timeseries redoes
     the runs whose series are missing, but not that one (it would fail again)."""
-    import fcomp.task as task  # what a worker runs: simulate, measure, the row
+    import fcomp.sweep.task as task  # what a worker runs: simulate, measure, the row
 
     exp = config.load(small_config)
     bad = exp.runs[3].params
@@ -182,7 +183,7 @@ def test_error_runs_are_not_redone_by_a_timeseries_rerun(small_config, tmp_path,
 
 
 def test_unreachable_scheduler_leaves_no_new_directories(small_config, tmp_path, monkeypatch):
-    import fcomp.runner as runner
+    import fcomp.sweep.runner as runner
 
     def no_scheduler(jobs, backend, scheduler):
         raise ParameterError("--scheduler tcp://nowhere:1: cannot connect")

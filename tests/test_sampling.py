@@ -1,4 +1,4 @@
-"""Sampled sweep axes (fcomp.sampling) and their robustness summary (fcomp.robust), issue 14."""
+"""Sampled sweep axes (fcomp.experiment.sampling) and their robustness summary (fcomp.experiment.robust), issue 14."""
 
 from __future__ import annotations
 
@@ -10,12 +10,13 @@ import pytest
 from scipy import stats
 from typer.testing import CliRunner
 
-from fcomp import config, store
+from fcomp.experiment import config
+from fcomp.sweep import store
 from fcomp.cli import app
 from fcomp.errors import ParameterError
-from fcomp.robust import quantiles, summary
-from fcomp.runner import sweep
-from fcomp.layout import SAMPLE, TableLayout
+from fcomp.experiment.robust import quantiles, summary
+from fcomp.sweep.runner import sweep
+from fcomp.experiment.layout import SAMPLE, TableLayout
 
 
 def _sampled(axes: dict, samples: int, seed: int = 1, table: dict | None = None, **extra):

@@ -15,7 +15,7 @@ import pytest
 from typer.testing import CliRunner
 
 from fcomp.cli import app
-from fcomp.registry import BACKENDS, REPORT_FORMATS
+from fcomp.model.registry import BACKENDS, REPORT_FORMATS
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
@@ -42,15 +42,15 @@ def test_a_worker_runs_a_task_without_pandas_or_pyarrow():
     """What a worker imports to run a task (the task's function, the Run it unpickles, its
     start-up hook) leaves out the driver's table and file libraries (issue 15: a worker's
     start is part of every sweep on workers)."""
-    code = ("import fcomp.task, fcomp.workers, fcomp.config\n"
-            "from fcomp.task import run_one\nfrom fcomp import config\n"
-            "run_one(config.Run({}, fcomp.params.make_params({'solver.horizon': 0.01}), 'x'))")
+    code = ("import fcomp.sweep.task, fcomp.sweep.workers, fcomp.experiment.config\n"
+            "from fcomp.sweep.task import run_one\nfrom fcomp.experiment import config\n"
+            "run_one(config.Run({}, fcomp.model.params.make_params({'solver.horizon': 0.01}), 'x'))")
     assert not {"pandas", "pyarrow", "matplotlib"} & _modules_after(code)
 
 
 def test_the_package_keeps_simulate_a_function_whatever_is_imported_first():
-    """The submodule fcomp.simulate must not replace the function fcomp.simulate."""
-    code = ("import fcomp.runner\nfrom fcomp import simulate, SimResult, __version__\n"
+    """Importing the module fcomp.sim.simulate leaves ``fcomp.simulate`` the function."""
+    code = ("import fcomp.sweep.runner\nfrom fcomp import simulate, SimResult, __version__\n"
             "assert callable(simulate) and simulate.__name__ == 'simulate', simulate\n"
             "assert SimResult.__name__ == 'SimResult'\nprint(__version__)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
@@ -137,7 +137,7 @@ def test_every_config_file_is_package_data():
 
 def test_no_module_imports_fcntl_at_module_level():
     """fcntl exists on POSIX only: a module-level import would stop fcomp from importing on
-    Windows (the locks of fcomp.outdir import it where they take a lock)."""
+    Windows (the locks of fcomp.sweep.outdir import it where they take a lock)."""
     import ast
 
     for path in sorted((ROOT / "fcomp").rglob("*.py")):

@@ -1,4 +1,4 @@
-"""``fcomp sweep --check-step`` (fcomp.stepcheck): each run again at half its step, the
+"""``fcomp sweep --check-step`` (fcomp.experiment.stepcheck): each run again at half its step, the
 difference per metric in metrics.parquet, the cells that move marked in the report.
 
 The expected differences come from two independent sweeps of the same config, one at h and
@@ -17,12 +17,12 @@ import pytest
 from typer.testing import CliRunner
 
 from fcomp.cli import app
-from fcomp.config import load
+from fcomp.experiment.config import load
 from fcomp.errors import ParameterError
-from fcomp.params import MAX_STEPS
-from fcomp.textgrid import STEP_MARK
-from fcomp.runner import step_checks, sweep
-from fcomp.stepcheck import STEP_TOLERANCE, SUFFIX, halved, step_diff
+from fcomp.model.params import MAX_STEPS
+from fcomp.report.textgrid import STEP_MARK
+from fcomp.sweep.runner import step_checks, sweep
+from fcomp.experiment.stepcheck import STEP_TOLERANCE, SUFFIX, halved, step_diff
 
 runner = CliRunner()
 

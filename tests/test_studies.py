@@ -18,7 +18,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from fcomp import store
+from fcomp.sweep import store
 
 ROOT = Path(__file__).resolve().parents[1]
 STUDY = ROOT / "results" / "studies" / "tune"

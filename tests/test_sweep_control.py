@@ -13,10 +13,11 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from fcomp import config, store
+from fcomp.experiment import config
+from fcomp.sweep import store
 from fcomp.cli import app
 from fcomp.errors import ParameterError
-from fcomp.backends import WORKER_START_S, choose_backend, effective_jobs, expected_cost
+from fcomp.sweep.backends import WORKER_START_S, choose_backend, effective_jobs, expected_cost
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
@@ -146,7 +147,7 @@ def test_progress_is_on_stderr_plain_when_not_a_terminal(small_config, tmp_path)
 
 
 def test_plain_progress_line_estimates_the_time_left(small_config):
-    from fcomp.console import SweepProgress
+    from fcomp.sweep.console import SweepProgress
 
     shown = SweepProgress(config.load(small_config), "plain")
     assert shown.plain_line(3, 12, 30.0) == ("sweep: 3/12 runs done, 0 failed, 30s elapsed, "
@@ -156,7 +157,7 @@ def test_plain_progress_line_estimates_the_time_left(small_config):
 
 @pytest.mark.slow
 def test_a_first_compile_is_announced(small_config, tmp_path):
-    """With an empty numba cache the sweep says once that it compiles (fcomp.warm.cached
+    """With an empty numba cache the sweep says once that it compiles (fcomp.sim.warm.cached
     says the cache lacks the kernel), and its plain progress goes on meanwhile."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
     res = subprocess.run([sys.executable, "-m", "fcomp", "sweep", str(small_config), "--out",
@@ -219,7 +220,7 @@ def test_expected_cost_counts_steps():
 
 
 def test_only_keys_may_be_parameters_that_are_not_axes(small_config):
-    from fcomp.selection import select
+    from fcomp.experiment.selection import select
 
     exp = config.load(small_config)
     sub = select(exp, {"predictor.name": ["exact"]})
@@ -229,21 +230,21 @@ def test_only_keys_may_be_parameters_that_are_not_axes(small_config):
 
 @pytest.mark.slow
 def test_the_install_step_compiles_both_kernels(small_config, tmp_path):
-    """`python -m fcomp.warm` (make's install step) on an empty numba cache compiles the
+    """`python -m fcomp.sim.warm` (make's install step) on an empty numba cache compiles the
     rk4 and the rk4_events kernels, so that sweeps of either method compile nothing."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
-    probe = [sys.executable, "-c", "from fcomp.warm import cached\n"
+    probe = [sys.executable, "-c", "from fcomp.sim.warm import cached\n"
              "print(cached('rk4'), cached('rk4_events'))"]
     before = subprocess.run(probe, capture_output=True, text=True, env=env, check=True)
     assert before.stdout.split() == ["False", "False"]  # an empty cache holds no kernel
-    warm = subprocess.run([sys.executable, "-m", "fcomp.warm"], capture_output=True, text=True,
+    warm = subprocess.run([sys.executable, "-m", "fcomp.sim.warm"], capture_output=True, text=True,
                           env=env, timeout=900)
     assert warm.returncode == 0, warm.stderr
     after = subprocess.run(probe, capture_output=True, text=True, env=env, check=True)
     assert after.stdout.split() == ["True", "True"]
     assert warm.stdout.startswith("fcomp: compiling the rk4_events and rk4 kernels once for "
                                   "this machine")
-    again = subprocess.run([sys.executable, "-m", "fcomp.warm"], capture_output=True,
+    again = subprocess.run([sys.executable, "-m", "fcomp.sim.warm"], capture_output=True,
                            text=True, env=env, timeout=900)
     assert again.stdout == "fcomp: kernels already compiled for this machine (numba's cache)\n"
     for method in ("rk4", "rk4_events"):
@@ -261,13 +262,13 @@ def test_a_sweep_on_workers_leaves_a_cached_kernel_to_them(small_config, tmp_pat
     """With the kernel in numba's cache (make's install step), a sweep on workers does not
     load it in the driver, which would only delay the workers' start; one in this process
     loads it once."""
-    subprocess.run([sys.executable, "-m", "fcomp.warm"], check=True, capture_output=True,
+    subprocess.run([sys.executable, "-m", "fcomp.sim.warm"], check=True, capture_output=True,
                    timeout=900)  # the precondition: a few seconds when the cache holds both
-    code = (f"from fcomp import config\nfrom fcomp.runner import sweep\n"
+    code = (f"from fcomp.experiment import config\nfrom fcomp.sweep.runner import sweep\n"
             f"exp = config.load({str(small_config)!r})\n"
             f"s = sweep(exp, {str(tmp_path)!r}, jobs=2, backend={backend!r}, "
             f"only={{'case': ['no_friction']}})\nassert s.ran > 1, s\n"
-            f"from fcomp.kernel import simulate_kernel\nprint(len(simulate_kernel.signatures))")
+            f"from fcomp.sim.kernel import simulate_kernel\nprint(len(simulate_kernel.signatures))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=600)
     assert out.returncode == 0, out.stderr

@@ -15,7 +15,7 @@ import pytest
 from typer.testing import CliRunner
 
 from fcomp.cli import app
-from fcomp.params import field_names
+from fcomp.model.params import field_names
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
@@ -112,7 +112,7 @@ def test_sweep_adds_an_axis_and_runs_it(small_config, tmp_path):
     import pandas as pd
     import pyarrow.parquet as pq
 
-    from fcomp.sweep_plot import sweep_axes
+    from fcomp.report.sweep_plot import sweep_axes
 
     out = tmp_path / "res"
     res = runner.invoke(app, ["sweep", str(small_config), "--out", str(out), "-q",
@@ -294,14 +294,14 @@ def swept(tmp_path_factory):
 def test_show_overlays_the_stored_responses_without_simulating(swept, tmp_path, monkeypatch):
     import sys
 
-    from fcomp import store
-    from fcomp.show import build_show_figure
+    from fcomp.sweep import store
+    from fcomp.report.show import build_show_figure
 
     def no_simulation(*args, **kwargs):
         raise AssertionError("fcomp show simulated")
 
-    monkeypatch.setattr(sys.modules["fcomp.simulate"], "simulate", no_simulation)
-    monkeypatch.setattr("fcomp.task.simulate", no_simulation)
+    monkeypatch.setattr(sys.modules["fcomp.sim.simulate"], "simulate", no_simulation)
+    monkeypatch.setattr("fcomp.sweep.task.simulate", no_simulation)
     target = swept / "kept" / "small"
     out = tmp_path / "exact.png"
     res = runner.invoke(app, ["show", str(target), "--only", "case=exact", "--only",
@@ -326,7 +326,7 @@ def test_show_overlays_the_stored_responses_without_simulating(swept, tmp_path, 
 
 
 def test_show_reads_every_signal_of_a_kept_time_series(swept, tmp_path):
-    from fcomp.show import build_show_figure
+    from fcomp.report.show import build_show_figure
 
     target = swept / "kept" / "small"
     fig = build_show_figure(target, {"case": ["pade1"]}, ("x", "u", "a_hat"))
@@ -355,6 +355,6 @@ def test_show_says_when_no_response_was_kept(swept, monkeypatch):
     assert res.exit_code == 2 and res.output.count("\n") == 1
     assert "no stored response of the 4 selected runs" in res.output
     assert "--no-responses" in res.output
-    monkeypatch.setattr("fcomp.show.MAX_RUNS", 3)
+    monkeypatch.setattr("fcomp.report.show.MAX_RUNS", 3)
     res = runner.invoke(app, ["show", str(swept / "kept" / "small")])
     assert res.exit_code == 2 and "the selection holds 10 runs; at most 3" in res.output

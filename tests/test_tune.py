@@ -1,4 +1,4 @@
-"""fcomp.tune against optima and stability boundaries derived without fcomp (issue 14)."""
+"""fcomp.studies.tune against optima and stability boundaries derived without fcomp (issue 14)."""
 
 from __future__ import annotations
 
@@ -12,13 +12,14 @@ from hypothesis import strategies as st
 from scipy import optimize, signal
 from typer.testing import CliRunner
 
-from fcomp import config, store
+from fcomp.experiment import config
+from fcomp.sweep import store
 from fcomp.cli import app
 from fcomp.errors import ParameterError
-from fcomp.metrics import settling_time
-from fcomp.tune import TuneSpec, check_spec, read_tuned, select, solve, tune
-from fcomp.tune_plot import tuning_figure
-from fcomp.tune_report import render_tuned
+from fcomp.sim.metrics import settling_time
+from fcomp.studies.tune import TuneSpec, check_spec, read_tuned, select, solve, tune
+from fcomp.report.tune_plot import tuning_figure
+from fcomp.report.tune_report import render_tuned
 
 KP, KV = 4.0, 20.0
 LINEAR = {"friction.model": "none", "observer.compensation": False, "controller.Kp": KP,

@@ -1,4 +1,4 @@
-/* fcomp's plain-RK4 closed loop (fcomp/kernel.py, simulate_kernel) by hand in C, for
+/* fcomp's plain-RK4 closed loop (fcomp/sim/kernel.py, simulate_kernel) by hand in C, for
  * bench/c_loop.py, which builds, runs and times it against the numba kernel.
  *
  * The arithmetic is the kernel's, operation for operation and in the same order, so that
@@ -25,8 +25,8 @@
  * The codes with a single supported value (observer g, controller form, reference kind,
  * interpolation, method) are checked once on entry in both builds, not in the loop.
  *
- * fcomp_layout.h is written by bench/c_loop.py from fcomp.packing and fcomp.registry: the
- * parameter struct (one member per fcomp.packing.FIELDS entry, same names, same order),
+ * fcomp_layout.h is written by bench/c_loop.py from fcomp.sim.packing and fcomp.model.registry: the
+ * parameter struct (one member per fcomp.sim.packing.FIELDS entry, same names, same order),
  * the state, log and delay-line indices, and the registry codes.
  */
 
@@ -80,7 +80,7 @@ static const double LN2 = 0x1.62e42fefa39efp-1;
 static inline double py_max(double a, double b) { return b > a ? b : a; }
 static inline double py_min(double a, double b) { return b < a ? b : a; }
 
-/* fcomp.blocks.friction.sgn: the sign with sgn(0) = 0. */
+/* fcomp.sim.blocks.friction.sgn: the sign with sgn(0) = 0. */
 static inline double sgn(double v)
 {
     if (v > 0.0)
@@ -90,7 +90,7 @@ static inline double sgn(double v)
     return 0.0;
 }
 
-/* fcomp.blocks.friction.coulomb_level: Fc(t), constant or drifting. */
+/* fcomp.sim.blocks.friction.coulomb_level: Fc(t), constant or drifting. */
 static inline double coulomb_level(const kparams *p, double t)
 {
     double level = p->friction_Fc + p->friction_fc_ramp * t;
@@ -99,7 +99,7 @@ static inline double coulomb_level(const kparams *p, double t)
     return level;
 }
 
-/* fcomp.blocks.friction.stribeck: h(v) = Fc + (Fs - Fc) exp(-(v/v_s)^2), eq. (70); exp is
+/* fcomp.sim.blocks.friction.stribeck: h(v) = Fc + (Fs - Fc) exp(-(v/v_s)^2), eq. (70); exp is
  * skipped where it is exactly 0.0, as in the kernel. */
 static inline double stribeck(double v, double Fc, double Fs, double v_s)
 {
@@ -109,7 +109,7 @@ static inline double stribeck(double v, double Fc, double Fs, double v_s)
     return Fc + (Fs - Fc) * e;
 }
 
-/* fcomp.blocks.observer.g_value for lncosh: g(v) = k ln cosh(alpha v), written without
+/* fcomp.sim.blocks.observer.g_value for lncosh: g(v) = k ln cosh(alpha v), written without
  * overflow as k (a + ln(1 + exp(-2a)) - ln 2), a = |alpha v| (eq. 33, Table 1). */
 static inline double g_lncosh(const kparams *p, double v)
 {
@@ -117,13 +117,13 @@ static inline double g_lncosh(const kparams *p, double v)
     return p->observer_k * (a + log1p(exp(-2.0 * a)) - LN2);
 }
 
-/* fcomp.blocks.observer.g_prime for lncosh: g'(v) = k alpha tanh(alpha v). */
+/* fcomp.sim.blocks.observer.g_prime for lncosh: g'(v) = k alpha tanh(alpha v). */
 static inline double g_prime_lncosh(const kparams *p, double v)
 {
     return p->observer_k * p->observer_alpha * tanh(p->observer_alpha * v);
 }
 
-/* fcomp.blocks.observer.projected_z: the projection's anti-windup, z moved so that
+/* fcomp.sim.blocks.observer.projected_z: the projection's anti-windup, z moved so that
  * a_hat = z - g(v_hat) lies in [0, a_max]; z itself when it already does. */
 static inline double projected_z(const kparams *p, double z, double v_hat)
 {
@@ -138,7 +138,7 @@ typedef struct {
     double r, r_f, u, F, v_hat, a_hat;
 } signals;
 
-/* fcomp.kernel.rhs (with fcomp.kernel.controller inlined): dy/dt of the loop of Figure 1
+/* fcomp.sim.kernel.rhs (with fcomp.sim.kernel.controller inlined): dy/dt of the loop of Figure 1
  * at time t, given the state y, the delayed signals and the bristle state zb; the
  * step reference is read at the major step t_major. */
 static inline void rhs(const kparams *p, double t, double t_major, const double *y,
@@ -216,7 +216,7 @@ static inline void rhs(const kparams *p, double t, double t_major, const double 
         dzb = 0.0;
     }
 
-    /* the plant, eqs. (1)-(2), and every other state's rate, in the order of fcomp.packing.STATE */
+    /* the plant, eqs. (1)-(2), and every other state's rate, in the order of fcomp.sim.packing.STATE */
     dy[ST_X] = v;
     dy[ST_V] = (u - F) / M;
     dy[ST_ZB] = dzb;
@@ -242,7 +242,7 @@ static inline void rhs(const kparams *p, double t, double t_major, const double 
     sg->a_hat = a_hat;
 }
 
-/* fcomp.blocks.delay.ring_value with ring_slots, linear interpolation: the delayed value
+/* fcomp.sim.blocks.delay.ring_value with ring_slots, linear interpolation: the delayed value
  * of column col at the fractional sample index q, the newest sample i in slot s.
  * floor() is cast to an integer first, as numba's math.floor returns int64. */
 static inline void ring_slots(double q, int64_t i, int64_t s, int64_t size, int64_t *j0,
@@ -274,7 +274,7 @@ typedef struct {
     double x_o, v_o, vmd, xmd;
 } measured;
 
-/* fcomp.kernel.measure: (x_o, v_o) through the true delay, eq. (18), and the Smith models'
+/* fcomp.sim.kernel.measure: (x_o, v_o) through the true delay, eq. (18), and the Smith models'
  * (v_m, x_m2) through the assumed delay, at the fractional sample indices q_true and
  * q_model; the initial value before the delay line's first sample. */
 static inline measured measure(const kparams *p, const double *buf, const double *init,
@@ -321,7 +321,7 @@ static inline measured measure(const kparams *p, const double *buf, const double
     return m;
 }
 
-/* Element-wise operations over the state (fcomp.kernel.stage, rk4_update). By default each
+/* Element-wise operations over the state (fcomp.sim.kernel.stage, rk4_update). By default each
  * of the 17 components is spelled out, as the kernel spells out its tuples: every index is
  * then a constant, and gcc replaces the arrays y, yt, k1..k4 by scalars (in registers,
  * spilled to the stack around the libm calls, which clobber every xmm register, as in
@@ -434,7 +434,7 @@ int64_t fcomp_c_specialised(void)
 #endif
 }
 
-/* fcomp.kernel.simulate_kernel: integrate the loop from y0 with the parameters *pin and
+/* fcomp.sim.kernel.simulate_kernel: integrate the loop from y0 with the parameters *pin and
  * fill log (log_capacity rows of NLOG columns, one row every log_every steps). Returns
  * STATUS_OK or STATUS_DIVERGED with *rows_out and *t_fail_out set, or minus a reason
  * code when the configuration is not supported, the log too short or memory short. */

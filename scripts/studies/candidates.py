@@ -3,7 +3,7 @@
 Each candidate changes the [base] of configs/table2.toml and table3.toml for every run alike
 (never per cell; the cases' own settings, such as the frictionless case, still apply on
 top), reruns both sweeps on 2 workers and counts the cells within the check's
-tolerance (fcomp.paper.TOLERANCE). Prints a markdown table.
+tolerance (fcomp.model.paper.TOLERANCE). Prints a markdown table.
 
     python scripts/studies/candidates.py [name ...]
 """
@@ -14,9 +14,10 @@ import tempfile
 import tomllib
 from pathlib import Path
 
-from fcomp import config, store
-from fcomp.reproduce import paper_cells
-from fcomp.runner import sweep
+from fcomp.experiment import config
+from fcomp.sweep import store
+from fcomp.report.reproduce import paper_cells
+from fcomp.sweep.runner import sweep
 
 ROOT = Path(__file__).resolve().parents[2]
 DROP = object()  # remove the key from [base]: back to the params.py default

@@ -41,7 +41,7 @@ def run(table: str, h: float) -> None:
     sys.path.insert(0, str(Path(__file__).parent))
     from candidates import variant
 
-    from fcomp.runner import sweep
+    from fcomp.sweep.runner import sweep
 
     with tempfile.TemporaryDirectory() as tmp:
         s = sweep(variant(table, {"solver.method": "rk4", "solver.step": h}), Path(tmp),
@@ -69,7 +69,7 @@ def _agree(a: pd.Series, b: pd.Series) -> bool:
 def joined(table: str) -> pd.DataFrame:
     """The committed runs of ``table`` with their check and RK4's metrics at both steps,
     and whether RK4 converged (its two steps agree) and agrees with rk4_events."""
-    from fcomp import store
+    from fcomp.sweep import store
 
     ours, _ = store.read_table(ROOT / "results" / table / "metrics.parquet")
     ours = ours[ours["status"] == "ok"]

@@ -5,7 +5,7 @@
 The "No friction exists" row is linear, and with an exact Smith model its response x(t) is
 the delay-free step response of eq. (63), K_p K_v / ((s + K_p)(s + K_v)), times H_p(s) of
 eq. (67) when the reference filter is in the path, whatever T_d is (tests/test_core.py).
-This prints its 10-90 % rise time and 1 %, 2 % and 5 % settling times (fcomp.metrics
+This prints its 10-90 % rise time and 1 %, 2 % and 5 % settling times (fcomp.sim.metrics
 conventions) for Table 1's gain pairs and a scan of others, against the printed 0.57 s and
 1.18 s (docs/reproduction.md, decisions 1-3).
 """
@@ -17,7 +17,7 @@ import itertools
 import numpy as np
 from scipy import signal
 
-from fcomp.metrics import rise_time, settling_time
+from fcomp.sim.metrics import rise_time, settling_time
 
 T = np.linspace(0.0, 30.0, 300001)
 

@@ -4,7 +4,7 @@
 Runs the sampled sweep (200 draws of Fc, Fs, sigma0 and the true delay per row; the model
 keeps the nominal delay and bound) and the same config at the nominal plant (the sampled
 axes removed), then prints, per row, the nominal metrics beside the median and 5 %/95 %
-quantiles over the draws (fcomp.robust), the fractions that diverged or did not settle,
+quantiles over the draws (fcomp.experiment.robust), the fractions that diverged or did not settle,
 and the Spearman rank correlation of the settling time (unsettled = inf) with each drawn
 parameter and with the delay error T_d - T_model.
 
@@ -23,13 +23,14 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from fcomp import config, store
-from fcomp.robust import summary
-from fcomp.robust_text import render
-from fcomp.runner import sweep
-from fcomp.sampling import BLOCK_KEYS, is_sampled
-from fcomp.layout import CASE, TableLayout, cell_key
-from fcomp.table import row_label
+from fcomp.experiment import config
+from fcomp.sweep import store
+from fcomp.experiment.robust import summary
+from fcomp.report.robust_text import render
+from fcomp.sweep.runner import sweep
+from fcomp.experiment.sampling import BLOCK_KEYS, is_sampled
+from fcomp.experiment.layout import CASE, TableLayout, cell_key
+from fcomp.experiment.table import row_label
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "configs" / "studies" / "robust_table3.toml"

@@ -5,7 +5,7 @@ of v_hat however small it is. ``observer.sign`` offers a dead band (sgn = 0 whil
 |v_hat| < eps) and a smooth tanh(v_hat / eps) instead. Each setting below is applied to the
 [base] of configs/table2.toml and table3.toml for every run alike (as
 scripts/studies/candidates.py does), swept with the conditioning check
-(fcomp.conditioning) on 2 workers, and its metrics.parquet kept under
+(fcomp.experiment.conditioning) on 2 workers, and its metrics.parquet kept under
 results/studies/sign/<setting>/<table>/. :func:`render` turns those files into the
 markdown table of docs/reproduction.md (a test compares the two).
 
@@ -41,7 +41,7 @@ def run(name: str) -> None:
     sys.path.insert(0, str(Path(__file__).parent))
     from candidates import variant
 
-    from fcomp.runner import sweep
+    from fcomp.sweep.runner import sweep
 
     with tempfile.TemporaryDirectory() as tmp:
         for table in TABLES:
@@ -58,8 +58,8 @@ def run(name: str) -> None:
 def counts(root: Path = OUT) -> pd.DataFrame:
     """Per setting and table: runs, conditioned runs, cells with one value, those within
     the paper's tolerance, and cells without one value whose range holds the paper's."""
-    from fcomp import store
-    from fcomp.reproduce import paper_cells
+    from fcomp.sweep import store
+    from fcomp.report.reproduce import paper_cells
 
     rows = []
     for name in SETTINGS:

@@ -11,8 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fcomp import config, store
-from fcomp.runner import sweep
+from fcomp.experiment import config
+from fcomp.sweep import store
+from fcomp.sweep.runner import sweep
 
 ROOT = Path(__file__).resolve().parents[2]
 METRICS = ["rise_time", "settling_time", "steady_state"]

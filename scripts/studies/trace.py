@@ -12,9 +12,10 @@ import argparse
 
 import numpy as np
 
-from fcomp import config, simulate
-from fcomp.metrics import result_metrics
-from fcomp.overrides import parse_sets
+from fcomp import simulate
+from fcomp.experiment import config
+from fcomp.sim.metrics import result_metrics
+from fcomp.experiment.overrides import parse_sets
 
 TIMES = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.5, 2, 3, 5, 10, 20, 39.9)
 

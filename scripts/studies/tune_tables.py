@@ -1,7 +1,7 @@
 """Tuned predictor filter N for the predictor cells of Tables 2 and 3 (docs/studies.md).
 
 For every cell of configs/table2.toml and table3.toml with a filtered predictor (euler,
-pade1, heun, pade2; 24 cells a table), fcomp.tune searches N in [0.1, 1000] (log10, 9-point
+pade1, heun, pade2; 24 cells a table), fcomp.studies.tune searches N in [0.1, 1000] (log10, 9-point
 grid, then the bounded refinement) for
 
 - the smallest 1 % settling time (the tables' own metric conventions),
@@ -15,7 +15,7 @@ solver method and step, horizon, gains, the N footnotes as the config's own valu
 
     python scripts/studies/tune_tables.py [--out results/studies] [--jobs 2] [--report]
 
-Writes OUT/tune/<variant>-<table>-<objective>.parquet (the tuned tables, fcomp.tune's
+Writes OUT/tune/<variant>-<table>-<objective>.parquet (the tuned tables, fcomp.studies.tune's
 tuned.parquet) and keeps every evaluation under OUT/tune/<variant>/<table>/runs/, so an
 interrupted study resumes; prints the markdown tables of docs/studies.md. ``--report``
 only prints them from the stored files.
@@ -33,8 +33,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from fcomp import config, store
-from fcomp.tune import STABLE, TuneSpec, select, tune
+from fcomp.experiment import config
+from fcomp.sweep import store
+from fcomp.studies.tune import STABLE, TuneSpec, select, tune
 
 ROOT = Path(__file__).resolve().parents[2]
 TABLES = ("table2", "table3")

@@ -1,0 +1,106 @@
+"""Which parameters act on a run: the rule that leaves the others null in its metrics row.
+
+Every run carries every parameter (its identity, fcomp.model.params.run_hash, hashes them all),
+but many have no effect on it: the Stribeck velocity under Coulomb friction, the
+predictor of a run without compensation. In a row, such a parameter is missing (null in
+Parquet, NaN or None in pandas), so that ``df.groupby("predictor.name")`` counts the runs
+in which the predictor acted. A parameter acts on a run when changing it can change the
+motion of the mass or the control force (x, v, u of Figure 1):
+
+- friction: ``none`` uses no friction parameter; ``coulomb`` Fc and its drift (fc_ramp,
+  fc_step, and fc_step_time when fc_step is not 0); ``coulomb_viscous`` also Fv;
+  ``lugre`` Fc, Fs, Fv, v_s, sigma0, sigma1 (eqs. 68-70); ``stick_slip`` Fc, Fs and
+  stick_band; ``rest_velocity`` (the stiction reading) only under ``rk4_events`` with a
+  model that can stick;
+- observer and predictor: only with ``observer.compensation`` on (without it the estimate
+  never reaches u); then ``observer.alpha`` only with g = lncosh, ``observer.mu`` only with
+  g = power, ``observer.sign_eps`` only with a sign other than sgn, ``predictor.N`` only
+  for the predictors built on L(s) (not ``exact`` or ``none``), ``predictor.coeffs`` only
+  for ``general``;
+- reference: ``period`` for square and triangle waves, ``frequency`` for the sine,
+  ``start`` for the step and the ramp, ``w_pc`` when the reference filter is on;
+- measurement: ``seed`` only with noise, ``interp`` only with a delay (true or assumed)
+  and a fixed-step method (``rk4_events`` reads its delay line by its own interpolation);
+- ``observer.bound_on`` only with a bound (``observer.a_max``).
+
+Without compensation the observer still runs as a monitor: the logged a_hat, e, v_hat and
+e_v and the metric ``final_abs_e`` depend on its parameters although the row shows them
+as missing (they are the config's values, in the run's parameters and its stored config).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fcomp.model.params import SimParams, flatten
+
+#: The friction parameters each friction model uses (besides Fc's drift, which every
+#: model with a Coulomb level uses).
+FRICTION_USES = {
+    "none": (),
+    "coulomb": ("Fc",),
+    "coulomb_viscous": ("Fc", "Fv"),
+    "lugre": ("Fc", "Fs", "Fv", "v_s", "sigma0", "sigma1"),
+    "stick_slip": ("Fc", "Fs", "stick_band"),
+}
+
+#: Friction models with a stuck mode (fcomp.sim.blocks.friction.can_stick): the stiction
+#: reading friction.rest_velocity acts on them, under rk4_events.
+STICKING_MODELS = ("coulomb", "coulomb_viscous", "stick_slip")
+
+#: Predictors that read the delayed velocity through no L(s) filter.
+NO_FILTER_PREDICTORS = ("exact", "none")
+
+#: The reference parameters each reference uses (besides amplitude).
+REFERENCE_USES = {
+    "step": ("start",),
+    "square": ("period",),
+    "triangle": ("period",),
+    "sine": ("frequency",),
+    "ramp": ("start",),
+}
+
+
+def unused(p: SimParams) -> set[str]:
+    """The dotted names of the parameters that do not act on a run with parameters ``p``."""
+    out: set[str] = set()
+    fr = p.friction
+    uses = set(FRICTION_USES[fr.model])
+    if uses:
+        uses |= {"fc_ramp", "fc_step"} | ({"fc_step_time"} if fr.fc_step != 0 else set())
+    out |= {f"friction.{n}" for n, _ in fr
+            if n not in ("model", "rest_velocity") and n not in uses}
+    if not p.observer.compensation:
+        out |= {f"observer.{n}" for n, _ in p.observer if n != "compensation"}
+        out |= {f"predictor.{n}" for n, _ in p.predictor}
+    else:
+        g = p.observer.g
+        out |= {"observer.alpha"} if g != "lncosh" else set()
+        out |= {"observer.mu"} if g != "power" else set()
+        out |= {"observer.sign_eps"} if p.observer.sign == "sgn" else set()
+        if p.predictor.name in NO_FILTER_PREDICTORS:
+            out.add("predictor.N")
+        if p.predictor.name != "general":
+            out.add("predictor.coeffs")
+    ref = set(REFERENCE_USES[p.reference.kind])
+    out |= {f"reference.{n}" for n in ("start", "period", "frequency") if n not in ref}
+    if not p.reference.filter:
+        out.add("reference.w_pc")
+    m = p.measurement
+    if m.noise_x == 0 and m.noise_v == 0:
+        out.add("measurement.seed")
+    events = p.solver.method == "rk4_events"
+    if (m.delay == 0 and p.assumed_delay == 0) or events:
+        out.add("measurement.interp")
+    if p.observer.a_max is None:
+        out.add("observer.bound_on")
+    if not (events and fr.model in STICKING_MODELS):
+        out.add("friction.rest_velocity")
+    return out
+
+
+def acting(p: SimParams) -> dict[str, Any]:
+    """The dotted view of every parameter (fcomp.model.params.flatten), with None for those that
+    do not act on the run (:func:`unused`)."""
+    skip = unused(p)
+    return {k: (None if k in skip else v) for k, v in flatten(p).items()}

@@ -1,0 +1,105 @@
+"""The generalized Friedland-Park friction observer, eqs. (32)-(33).
+
+    dz/dt  = g'(v_hat) * (u/M - a_hat*sgn(v_hat))        (32), in the form that gives (35)
+    a_hat  = z - g(v_hat)                                (33)
+
+The printed (32) reads dz/dt = g'(v_hat)*u/M; with the compensation on, u/M - a_hat*sgn(v_hat)
+is exactly the controller's own output u_c/M, so the two readings agree whenever the estimate
+is fed back unclipped. The functions g below all have g' in sector [0, inf] (Remark 1).
+"""
+
+from __future__ import annotations
+
+import math
+
+from fcomp.sim.jit import njit
+from fcomp.model.registry import G_FUNCTION, SIGN
+
+LNCOSH, POWER, QUADRATIC = G_FUNCTION["lncosh"], G_FUNCTION["power"], G_FUNCTION["quadratic"]
+SGN, DEADBAND, TANH = SIGN["sgn"], SIGN["deadband"], SIGN["tanh"]
+_LN2 = math.log(2.0)
+
+
+@njit
+def g_value(code: int, v: float, k: float, alpha: float, mu: float) -> float:
+    """g(v) [m/s^2]: k*ln(cosh(alpha v)), k|v|^mu, k v^2/2 or k|v|."""
+    if code == LNCOSH:
+        a = abs(alpha * v)  # ln cosh(a) = a + ln(1 + exp(-2a)) - ln 2, without overflow
+        return k * (a + math.log1p(math.exp(-2.0 * a)) - _LN2)
+    if code == POWER:
+        return k * abs(v) ** mu
+    if code == QUADRATIC:
+        return 0.5 * k * v * v
+    return k * abs(v)
+
+
+@njit
+def g_prime(code: int, v: float, k: float, alpha: float, mu: float) -> float:
+    """g'(v) [1/s]: k*alpha*tanh(alpha v), k*mu*|v|^(mu-1)*sgn(v), k*v or k*sgn(v)."""
+    if code == LNCOSH:
+        return k * alpha * math.tanh(alpha * v)
+    if code == POWER:
+        if v == 0.0:
+            return 0.0
+        s = 1.0 if v > 0.0 else -1.0
+        return k * mu * abs(v) ** (mu - 1.0) * s
+    if code == QUADRATIC:
+        return k * v
+    if v > 0.0:
+        return k
+    if v < 0.0:
+        return -k
+    return 0.0
+
+
+@njit(inline=True)
+def compensation_sign(p, v_hat: float) -> float:
+    """The sign of v_hat in u = u_c + M a_hat sgn(v_hat) and in eq. (32): sgn with
+    sgn(0) = 0 as printed; or, with observer.sign, 0 inside the dead band |v_hat| <= eps,
+    or the smooth tanh(v_hat / eps). Both variants tend to sgn as eps -> 0."""
+    if p.observer_sign == TANH:
+        return math.tanh(v_hat / p.observer_sign_eps)
+    band = p.observer_sign_eps if p.observer_sign == DEADBAND else 0.0
+    if v_hat > band:
+        return 1.0
+    if v_hat < -band:
+        return -1.0
+    return 0.0
+
+
+@njit(inline=True)
+def estimate(p, z: float, v_hat: float) -> float:
+    """a_hat = z - g(v_hat), eq. (33) [m/s^2]; kept in [0, a_max] when the projection is on.
+    ``p`` is the kernel's parameter tuple (fcomp.sim.packing)."""
+    a_hat = z - g_value(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
+    if p.projection:
+        a_hat = min(max(a_hat, 0.0), p.observer_a_max)
+    return a_hat
+
+
+@njit(inline=True)
+def observer_rate(p, v_hat: float, u: float, a_hat: float, s_hat: float) -> float:
+    """dz/dt = gamma g'(v_hat) (u/M - a_hat sgn(v_hat)), eq. (32) in the form that gives
+    (35); gamma = observer.gamma (1 in the paper)."""
+    gp = g_prime(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
+    return gp * (u / p.plant_M - a_hat * s_hat) * p.observer_gamma
+
+
+@njit(inline=True)
+def compensation_estimate(p, a_hat: float) -> float:
+    """The estimate the compensation u = u_c + M a_hat sgn(v_hat) uses: a_hat, or a_hat
+    clipped to [0, a_max] when observer.bound_on = "compensation"."""
+    if p.comp_clip:
+        return min(max(a_hat, 0.0), p.observer_a_max)
+    return a_hat
+
+
+@njit(inline=True)
+def projected_z(p, z: float, v_hat: float) -> float:
+    """The projection's anti-windup: z moved so that a_hat = z - g(v_hat) lies in
+    [0, a_max]; z itself when it already does. Moving z rather than clipping a_hat alone
+    lets the estimate leave the bound as soon as the law drives it inward."""
+    g_hat = g_value(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
+    raw = z - g_hat
+    inside = min(max(raw, 0.0), p.observer_a_max)
+    return z if inside == raw else inside + g_hat

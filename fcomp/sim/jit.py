@@ -1,0 +1,138 @@
+"""The one place that decides how fcomp's kernel functions are compiled.
+
+``njit`` is numba's ``njit(cache=True)``. Small block functions use ``inline=True``, which
+numba inlines at the IR level so that a call costs nothing and passes no array references.
+The kernels' entry points use ``nogil=True``: they touch no Python object, so they release
+the interpreter while they run, and the thread of fcomp.sim.simulate.stoppable can set their
+stop flag when Ctrl-C comes.
+With NUMBA_DISABLE_JIT=1 numba returns the Python functions themselves, so the same source
+runs under coverage and a debugger.
+
+numba's cache on disk is used through :class:`RepairingCache`, which survives two faults of
+its surroundings with one line on stderr each, once per process, instead of a traceback in
+every command:
+
+- a damaged cache (an index or data file cut short or overwritten, in the package's
+  ``__pycache__`` or numba's user cache): numba would raise the unpickling error on every
+  call until someone deleted the files; here the damaged entry is dropped and the function
+  compiled once more, and saved over it;
+- no writable place for a cache (a read-only install and a read-only home): numba refuses
+  to decorate the function at all ("cannot cache function"); here it is compiled without
+  a cache, in every process that runs it.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import numba
+from numba.core.caching import FunctionCache
+
+#: Set in the environment once the no-cache line is said, so that worker processes started
+#: afterwards do not say it again.
+_SAID_NO_CACHE = "FCOMP_NO_CACHE_SAID"
+_said: set[str] = set()
+#: False once numba found no writable place for a cache in this process.
+caching = True
+
+
+def _say(key: str, message: str) -> None:
+    """``message`` on stderr, once per process and ``key``."""
+    if key not in _said:
+        _said.add(key)
+        print(f"fcomp: warning: {message}", file=sys.stderr, flush=True)
+
+
+class RepairingCache(FunctionCache):
+    """numba's per-function cache, except that a cache entry that cannot be read is
+    treated as missing: the function is compiled again and the entry rewritten."""
+
+    def load_overload(self, sig, target_context):
+        try:
+            return super().load_overload(sig, target_context)
+        except (KeyboardInterrupt, MemoryError):
+            raise
+        except Exception as exc:  # an unpickling error, EOFError, a bad code library, ...
+            _say(self._cache_path, f"numba's cache in {self._cache_path} is damaged "
+                 f"({self._py_func.__name__}: {type(exc).__name__}: {exc}); compiling "
+                 "again (a minute or two, once)")
+            try:
+                self.flush()  # a fresh, empty index: the next save starts from it
+            except OSError:
+                pass
+            return None
+
+    def save_overload(self, sig, data):
+        try:
+            super().save_overload(sig, data)
+        except (KeyboardInterrupt, MemoryError):
+            raise
+        except Exception:  # the index unreadable again, or the folder gone read-only
+            try:
+                self.flush()
+                super().save_overload(sig, data)
+            except (KeyboardInterrupt, MemoryError):
+                raise
+            except Exception:
+                pass  # not cached: the next process compiles it again
+
+
+def _cached(dispatcher):
+    """``dispatcher`` with :class:`RepairingCache`, or with none (one line) when numba
+    finds no writable place for a cache."""
+    try:
+        dispatcher._cache = RepairingCache(dispatcher.py_func)
+    except RuntimeError as exc:
+        if "cannot cache" not in str(exc):
+            raise
+        global caching
+        caching = False
+        if not os.environ.get(_SAID_NO_CACHE):
+            _say("no cache", "no writable place for numba's cache (the package's "
+                 "__pycache__, NUMBA_CACHE_DIR or ~/.cache/numba); compiling the kernels "
+                 "without a cache, in every command (a minute or two each; set "
+                 "NUMBA_CACHE_DIR to a writable folder to keep them)")
+            os.environ[_SAID_NO_CACHE] = "1"
+    return dispatcher
+
+
+def in_cache(dispatcher, args: tuple) -> bool:
+    """Whether numba's cache on disk holds ``dispatcher`` compiled for the types of ``args``
+    from the current source for this machine's CPU, so that a process loads it instead of
+    compiling it.
+
+    Looks the kernel up in the cache's index the way numba does (the index's stamp of the
+    source file; a key of the argument types, the CPU and the hash of the function's code)
+    and checks that the file it names reads (unpickles; a damaged one is compiled again,
+    :class:`RepairingCache`). It goes through numba's internal cache objects: any surprise
+    there answers False, which only costs a compile notice or a warm-up."""
+    try:
+        from numba import typeof
+        from numba.core.typing.typeof import Purpose
+
+        types = tuple(typeof(a, Purpose.argument) for a in args)
+        cache = dispatcher._cache
+        name = cache._cache_file._load_index().get(
+            cache._index_key(types, dispatcher.targetctx.codegen()))
+        if name is None:
+            return False
+        cache._cache_file._load_data(name)  # cut short or overwritten: raises
+        return True
+    except Exception:
+        return False
+
+
+def njit(fn=None, *, inline: bool = False, nogil: bool = False):
+    """Compile ``fn`` with numba in nopython mode, cached on disk (:class:`RepairingCache`)."""
+    opts = {"cache": False, "fastmath": False, "error_model": "numpy", "nogil": nogil}
+    if inline:
+        opts["inline"] = "always"
+
+    def compiled(f):
+        dispatcher = numba.njit(**opts)(f)
+        if numba.config.DISABLE_JIT:  # the Python function itself
+            return dispatcher
+        return _cached(dispatcher)
+
+    return compiled if fn is None else compiled(fn)
