@@ -4,7 +4,10 @@ Section 4 of the paper, on Table 3: "for a fixed k, it is required to apply filt
 lower cut off frequencies to obtain similar position tracking errors when either observer
 gain or dead time increases". scripts/studies/tune_tables.py tuned N per cell of Tables 2
 and 3 and found each cell's stability margin in N; its results are committed under
-results/studies/tune/ (docs/studies.md, sections 2-3). Here the claim is checked on them:
+results/studies/tune/ (docs/studies.md, sections 2-3). Those files are data: the claims
+below hold or fail on them whatever the code does, so a sample of their cells is tuned
+again here with today's code (the last test), and a change that moves the tuned numbers
+fails there. Here the claim is checked on them:
 a cell with a larger k or a larger T_d must not need a larger N. Where our numbers do not
 support the claim the test is a strict xfail with the reason, so that a change that makes
 it hold is noticed (as in tests/test_reproduction.py).
@@ -18,6 +21,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
+from fcomp.studies.tune import TuneSpec, select, tune
 from fcomp.sweep import store
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -125,3 +129,36 @@ def test_with_the_projection_the_margin_is_far_above_the_papers_N():
         df = _study("projection", table, "stable")
         assert (df["objective"] == 1.0).all()
         assert (df["value"] > 300.0).all(), df.loc[df["value"] <= 300.0, "value"].tolist()
+
+
+#: Cells of the committed studies tuned again: each objective (a minimum by Brent's method,
+#: a margin by bisection), each variant and both tables, the cheapest cells (2-6 s each).
+RETUNED = [
+    ("projection", "table2", "settling_time", "euler", 1.0, 0.1),
+    ("printed", "table3", "iae", "pade1", 1.0, 0.2),
+    ("printed", "table2", "stable", "pade1", 1.0, 0.2),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("variant, table, objective, case, k, delay", RETUNED,
+                         ids=["-".join(map(str, c[:4])) for c in RETUNED])
+def test_the_committed_study_is_what_the_code_computes(variant, table, objective, case, k,
+                                                       delay, tmp_path):
+    """A golden check of the committed results against today's code: the cell tuned again,
+    from the search its file records, finds the same value, objective and bracket. Brent's
+    refinement stops within about 1e-8 of the optimum (scipy's xtol), so values agree to
+    1e-6 relative; the grid and the bisection are exact. On failure: rerun
+    scripts/studies/tune_tables.py and docs/studies.md follows."""
+    df, meta = store.read_table(STUDY / f"{variant}-{table}-{objective}.parquet")
+    old = df[(df["case"] == case) & (df["observer.k"] == k)
+             & (df["measurement.delay"] == delay)].iloc[0]
+    exp = select(tune_tables.experiment(table, variant),
+                 {"case": [case], "observer.k": [k], "measurement.delay": [delay]})
+    assert len(exp.runs) == 1  # (its run hash is not compared: it covers parameters added
+    # since the study with defaults that change nothing, such as measurement.bias_v)
+    s = tune(exp, TuneSpec(**meta["tune"]), tmp_path, jobs=1, backend="sequential")
+    new = store.read_table(s.out / "tuned.parquet")[0].iloc[0]
+    assert new["evaluations"] == old["evaluations"]
+    for column in ("value", "objective", "upper"):
+        assert new[column] == pytest.approx(old[column], rel=1e-6, nan_ok=True), column
