@@ -11,13 +11,21 @@ physics) fails here, and so does a model missing from a derived table.
 
 from __future__ import annotations
 
+import math
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from fcomp.model.friction_models import MODELS as FRICTION_MODELS
 from fcomp.model.params import make_params
 from fcomp.model.registry import CHOICES, FRICTION, METHOD
-from fcomp.model.relevance import FRICTION_USES, unused
+from fcomp.model.relevance import FRICTION_USES, STICKING_MODELS, unused
+from fcomp.sim.blocks import friction
+from fcomp.sim.packing import pack
 from fcomp.sim.simulate import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
 
 M, FORCE, V0, HORIZON = 5.0, 10.0, 0.5, 1.0
 BASE = {"controller.form": "open_loop", "observer.compensation": False,
@@ -53,6 +61,35 @@ def test_every_registered_friction_model_has_its_derived_entries():
         # loading a config that names it validates and derives its unused parameters
         assert isinstance(unused(make_params({"friction.model": model})), (set, frozenset))
     assert set(CHOICES["friction.model"]) == set(FRICTION)
+    assert set(STICKING_MODELS) == {m.name for m in FRICTION_MODELS if m.static}
+
+
+def test_the_compiled_friction_tables_follow_the_declarations():
+    """can_stick, static_level and has_bristle, compiled, answer for every model as its
+    declaration in fcomp.model.friction_models says."""
+    for m in FRICTION_MODELS:
+        kp = pack(make_params({"friction.model": m.name, "friction.Fs": 4.5}))
+        assert friction.can_stick(m.code) == (m.static is not None), m.name
+        assert friction.has_bristle(m.code) == m.bristle, m.name
+        assert friction.static_level(kp, 3.0) == {"Fc": 3.0, "Fs": 4.5, None: 0.0}[m.static]
+
+
+def test_a_code_without_its_branch_gives_no_force_but_nan():
+    """A model declared without its branch in the compiled laws does not fall through to
+    another model's physics (Coulomb's, say): its force is NaN, so its runs diverge."""
+    kp = pack(make_params({"friction.model": "coulomb"}))._replace(friction_model=63)
+    F, _ = friction.friction_force(kp, 0.0, 0.1, 1.0, 0.0)
+    assert math.isnan(F)
+    for d in (-1.0, 0.0, 1.0):
+        F, _ = friction.mode_friction(kp, 4.0, d, 0.1 * d, 1.0, 0.0)
+        assert math.isnan(F), d
+
+
+def test_the_docs_list_every_friction_model():
+    row = next(line for line in (ROOT / "docs" / "configs.md").read_text().splitlines()
+               if line.startswith("| `friction.model`"))
+    listed = row.split("|")[3]
+    assert [n.strip(" `") for n in listed.split(",")] == list(FRICTION)
 
 
 @pytest.mark.parametrize("method", sorted(METHOD))

@@ -5,19 +5,18 @@ function g, velocity predictor, reference signal, controller form, step method, 
 interpolation): fcomp.model.params builds its ``Literal`` types from these keys and the blocks take
 their codes from these values (tests/test_registry.py checks both). The kernel never sees a
 string; it branches on the codes. Adding a variant means adding a key here, a branch in the
-block that implements it, and its parameters, if it has new ones, in fcomp.model.params.
+block that implements it, and its parameters, if it has new ones, in fcomp.model.params; a
+friction model is declared in fcomp.model.friction_models instead (docs/model.md, "Adding
+a friction model").
 """
 
 from __future__ import annotations
 
-#: Friction models acting on the mass (eq. 2 and eqs. 68-70).
-FRICTION = {
-    "none": 0,
-    "coulomb": 1,  # Fc*sgn(v), sgn(0) = 0 (Simulink's Coulomb and Viscous Friction block)
-    "coulomb_viscous": 2,  # Fc*sgn(v) + Fv*v
-    "lugre": 3,  # eqs. (68)-(70)
-    "stick_slip": 4,  # Karnopp: sticks while |u| <= Fs inside a small velocity band
-}
+from fcomp.model.friction_models import MODELS as FRICTION_MODELS
+
+#: Friction models acting on the mass (eq. 2 and eqs. 68-70), declared in
+#: fcomp.model.friction_models with what they use and how they stick.
+FRICTION = {m.name: m.code for m in FRICTION_MODELS}
 
 #: Observer functions g(v) of eqs. (3)-(4) / (32)-(33); each has g' in sector [0, inf].
 G_FUNCTION = {

@@ -32,21 +32,16 @@ from __future__ import annotations
 
 from typing import Any
 
+from fcomp.model.friction_models import MODELS as FRICTION_MODELS
 from fcomp.model.params import SimParams, flatten
 
 #: The friction parameters each friction model uses (besides Fc's drift, which every
-#: model with a Coulomb level uses).
-FRICTION_USES = {
-    "none": (),
-    "coulomb": ("Fc",),
-    "coulomb_viscous": ("Fc", "Fv"),
-    "lugre": ("Fc", "Fs", "Fv", "v_s", "sigma0", "sigma1"),
-    "stick_slip": ("Fc", "Fs", "stick_band"),
-}
+#: model with a Coulomb level uses), from its declaration (fcomp.model.friction_models).
+FRICTION_USES = {m.name: m.uses for m in FRICTION_MODELS}
 
 #: Friction models with a stuck mode (fcomp.sim.blocks.friction.can_stick): the stiction
 #: reading friction.rest_velocity acts on them, under rk4_events.
-STICKING_MODELS = ("coulomb", "coulomb_viscous", "stick_slip")
+STICKING_MODELS = tuple(m.name for m in FRICTION_MODELS if m.static is not None)
 
 #: Predictors that read the delayed velocity through no L(s) filter.
 NO_FILTER_PREDICTORS = ("exact", "none")

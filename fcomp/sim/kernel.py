@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from fcomp.sim.blocks.delay import ring_slots, ring_value
-from fcomp.sim.blocks.friction import coulomb_level, friction_force, lugre_bristle_exact, LUGRE
+from fcomp.sim.blocks.friction import coulomb_level, friction_force, has_bristle, lugre_bristle_exact
 from fcomp.sim.blocks.observer import (compensation_estimate, compensation_sign, estimate,
                                        observer_rate, projected_z)
 from fcomp.sim.blocks.predictor import predict_velocity
@@ -217,7 +217,7 @@ def simulate_kernel(p, y0, log, stop):
     dh = p.delay_steps
     dhm = p.assumed_delay_steps
     bound = p.solver_bound
-    exp_bristle = p.solver_method == EXP_BRISTLE and p.friction_model == LUGRE
+    exp_bristle = p.solver_method == EXP_BRISTLE and has_bristle(p.friction_model)
     # per slot: the DELAYED signals, then their derivatives; then a row of initial values
     buf = np.zeros((size + 1, 2 * NBUF))
     buf[size, B_X] = y0[X]

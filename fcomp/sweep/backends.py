@@ -16,6 +16,7 @@ import warnings
 
 from fcomp.experiment.config import Run
 from fcomp.errors import ParameterError
+from fcomp.model.friction_models import BY_NAME as FRICTION_BY_NAME
 from fcomp.model.registry import BACKENDS
 from fcomp.sweep.workers import init_worker
 
@@ -46,7 +47,7 @@ def expected_cost(run: Run) -> float:
     s = run.params.solver
     if s.method == "rk4_events":
         per_step = STEP_S["events"]
-    elif run.params.friction.model == "lugre":
+    elif FRICTION_BY_NAME[run.params.friction.model].bristle:  # a bristle state, as LuGre's
         per_step = STEP_S["lugre_exp" if s.method == "rk4_lugre_exp" else "lugre"]
     else:
         per_step = STEP_S["other"]

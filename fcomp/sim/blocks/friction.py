@@ -10,14 +10,27 @@ import math
 
 import numpy as np
 
-from fcomp.sim.jit import njit
+from fcomp.model.friction_models import MODELS
 from fcomp.model.registry import FRICTION
+from fcomp.sim.jit import njit
 
 NONE = FRICTION["none"]
 COULOMB = FRICTION["coulomb"]
 COULOMB_VISCOUS = FRICTION["coulomb_viscous"]
 LUGRE = FRICTION["lugre"]
 STICK_SLIP = FRICTION["stick_slip"]
+
+
+def _mask(models) -> int:
+    """The codes of ``models`` as the bits of one integer, a constant of the compiled code."""
+    return sum(1 << m.code for m in models)
+
+
+#: The models that can stick, by the level the contact holds at rest, and the models with a
+#: bristle state, from their declarations (fcomp.model.friction_models).
+STATIC_FC = _mask(m for m in MODELS if m.static == "Fc")
+STATIC_FS = _mask(m for m in MODELS if m.static == "Fs")
+BRISTLE = _mask(m for m in MODELS if m.bristle)
 
 
 @njit
@@ -100,7 +113,9 @@ def friction_force(p, t: float, v: float, u: float, zb: float):
         Fc = coulomb_level(t, p.friction_Fc, p.friction_fc_ramp, p.friction_fc_step,
                            p.friction_fc_step_time)
         return karnopp_force(v, u, Fc, p.friction_Fs, p.friction_stick_band), 0.0
-    return 0.0, 0.0
+    if code == NONE:
+        return 0.0, 0.0
+    return math.nan, 0.0  # a code without its branch here: the run diverges at once
 
 
 @njit(inline=True)
@@ -134,8 +149,15 @@ def held_level(p, t: float, t_held: float) -> float:
 @njit(inline=True)
 def can_stick(code: int) -> bool:
     """Whether a friction model is set-valued at v = 0, so that the mass can stick: the
-    Coulomb-type models. LuGre sticks through its bristle state instead (eq. 68)."""
-    return code == COULOMB or code == COULOMB_VISCOUS or code == STICK_SLIP
+    Coulomb-type models (``static`` in fcomp.model.friction_models). LuGre sticks through
+    its bristle state instead (eq. 68)."""
+    return ((STATIC_FC | STATIC_FS) >> code) & 1 == 1
+
+
+@njit(inline=True)
+def has_bristle(code: int) -> bool:
+    """Whether a friction model carries the bristle state z_d (LuGre, eq. 68)."""
+    return (BRISTLE >> code) & 1 == 1
 
 
 @njit(inline=True)
@@ -144,9 +166,9 @@ def static_level(p, Fc: float) -> float:
     (Fc sgn(v) with sgn(0) anywhere in [-1, 1]; the viscous part is 0 at rest), the
     break-away level Fs for stick_slip (Karnopp); 0 for the models that cannot stick."""
     code = p.friction_model
-    if code == STICK_SLIP:
+    if (STATIC_FS >> code) & 1:
         return p.friction_Fs
-    if code == COULOMB or code == COULOMB_VISCOUS:
+    if (STATIC_FC >> code) & 1:
         return Fc
     return 0.0
 
@@ -164,11 +186,13 @@ def mode_friction(p, Fc: float, d: float, v: float, u: float, zb: float):
         return lugre_force(v, zb, dzb, p.friction_sigma0, p.friction_sigma1, p.friction_Fv), dzb
     if code == NONE:
         return 0.0, 0.0
-    if d == 0.0:
+    if d == 0.0 and can_stick(code):
         return u, 0.0
     if code == COULOMB_VISCOUS:
         return Fc * d + p.friction_Fv * v, 0.0
-    return Fc * d, 0.0
+    if code == COULOMB or code == STICK_SLIP:
+        return Fc * d, 0.0
+    return math.nan, 0.0  # a code without its branch here: the run diverges at once
 
 
 def lugre_steady_force(v, Fc: float, Fs: float, v_s: float, Fv: float):
