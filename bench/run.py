@@ -720,7 +720,7 @@ NOTES = """
   (v0 + v1)/2 for the step; it missed the settling time by 0.015-0.08 s at 2.5e-4 and
   1e-3 s on two configurations and its x error over the first 2 s was 5-40x larger. Now v
   is held at the interval's mean velocity, (x(t + tau) - x(t))/tau, which RK4 already has
-  (fcomp/sim/blocks/friction.py, lugre_bristle_exact). Plain "rk4" is untouched.
+  (fcomp/sim/blocks/friction.py, bristle_exact). Plain "rk4" is untouched.
 - Absolute numbers move with the machine and its load. On the AMD EPYC machine of the
   first sessions fcomp's LuGre step took 255-370 ns (CPU) over several runs, the
   baseline's 650-1020 ns (ratio 2.4-3x), and the target of 250 ns per LuGre step was

@@ -327,12 +327,12 @@ def test_lugre_exact_bristle_step_solves_eq68_at_held_velocity():
     """z(tau) of eq. (68) with v held: the exponential solution, against solve_ivp."""
     p = pack(make_params({"friction.model": "lugre"}))
     for v, z0, tau in ((2e-3, 0.0, 1e-3), (-0.1, 3e-5, 5e-4), (1e-5, -2e-5, 2e-3)):
-        got = friction.lugre_bristle_exact(p, z0, v, tau, 4.0)
+        got = friction.bristle_exact(p, z0, v, tau, 4.0)
         sol = integrate.solve_ivp(
             lambda t, z: [friction.lugre_zdot.py_func(v, z[0], 4.0, 4.7, 1e-3, 1e5)],
             (0, tau), [z0], method="Radau", rtol=1e-11, atol=1e-15)
         assert got == pytest.approx(sol.y[0, -1], rel=1e-7, abs=1e-13)
-    assert friction.lugre_bristle_exact(p, 1e-6, 0.0, 1e-3, 4.0) == 1e-6  # at rest: z holds
+    assert friction.bristle_exact(p, 1e-6, 0.0, 1e-3, 4.0) == 1e-6  # at rest: z holds
 
 
 def test_sgn_and_coulomb_at_zero():

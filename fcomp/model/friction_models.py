@@ -1,6 +1,6 @@
 """The friction models, each declared once: its name and kernel code, the friction
-parameters it uses, whether the mass can stick under it and at which level, and whether it
-carries a bristle state.
+parameters it uses (and those it needs above 0), whether the mass can stick under it and at
+which level, and whether it carries a bristle state.
 
 The tables that other modules used to keep by hand are derived from :data:`MODELS`: the
 registry's names and codes (fcomp.model.registry.FRICTION), the parameters that act on a
@@ -30,6 +30,8 @@ class FrictionModel:
     #: held v, so that the exponential step of rk4_lugre_exp and rk4_events solves it exactly
     bristle: bool
     law: str  # the equation, as the docs and ``fcomp params`` show it
+    #: friction.* parameters the law divides by: a config that sets one to 0 is refused
+    positive: tuple[str, ...] = ()
 
 
 MODELS: tuple[FrictionModel, ...] = (

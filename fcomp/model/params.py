@@ -23,6 +23,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from fcomp.errors import ParameterError, format_validation_error
+from fcomp.model.friction_models import BY_NAME as FRICTION_BY_NAME
 from fcomp.model.registry import CHOICES, MAX_PREDICTOR_ORDER
 
 
@@ -89,6 +90,14 @@ class Friction(BaseModel):
                     "this speed is at rest (and sticks if the contact holds the applied "
                     "force); 0 = off, a mass rests only where v reaches 0",
     )
+
+    @model_validator(mode="after")
+    def _positive(self) -> "Friction":
+        for name in FRICTION_BY_NAME[self.model].positive:
+            if getattr(self, name) <= 0:
+                raise ValueError(f"friction.{name}: must be > 0 under friction.model = "
+                                 f"'{self.model}', whose law divides by it")
+        return self
 
 
 class Controller(BaseModel):

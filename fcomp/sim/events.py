@@ -60,7 +60,7 @@ import numpy as np
 
 from fcomp.sim.blocks.delay import history_locate, history_value
 from fcomp.model.registry import DELAY_INTERP
-from fcomp.sim.blocks.friction import (can_stick, has_bristle, held_level, lugre_bristle_exact,
+from fcomp.sim.blocks.friction import (bristle_exact, can_stick, has_bristle, held_level,
                                        mode_friction, static_level)
 from fcomp.sim.blocks.observer import (DEADBAND, SGN, TANH, compensation_estimate,
                                        compensation_sign, g_prime, g_value)
@@ -236,21 +236,21 @@ def rk4_segment(t, hseg, t_held, y, k1, p, ht, hv, hdr, hdl, first, last, cap, c
     bristle = has_bristle(p.friction_model)
     Fc_m = 0.5 * (Fc_a + Fc_b)
     yt = stage(y, half, k1)
-    zb = lugre_bristle_exact(p, y[ZB], k1[X], half, Fc_a) if bristle else yt[ZB]
+    zb = bristle_exact(p, y[ZB], k1[X], half, Fc_a) if bristle else yt[ZB]
     x_o, v_o, vmd, xmd, dv_o = measure_at(t + half, yt, p, ht, hv, hdr, hdl, first, last, cap,
                                           cur, init, nx, nv)
     k2 = rhs_modes(t + half, t_held, yt, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc_m, d, s, q)[0]
     yt = stage(y, half, k2)
-    zb = lugre_bristle_exact(p, y[ZB], k2[X], half, Fc_a) if bristle else yt[ZB]
+    zb = bristle_exact(p, y[ZB], k2[X], half, Fc_a) if bristle else yt[ZB]
     k3 = rhs_modes(t + half, t_held, yt, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc_m, d, s, q)[0]
     yt = stage(y, hseg, k3)
-    zb = lugre_bristle_exact(p, y[ZB], k3[X], hseg, Fc_a) if bristle else yt[ZB]
+    zb = bristle_exact(p, y[ZB], k3[X], hseg, Fc_a) if bristle else yt[ZB]
     x_o, v_o, vmd, xmd, dv_o = measure_at(t + hseg, yt, p, ht, hv, hdr, hdl, first, last, cap,
                                           cur, init, nx, nv)
     k4 = rhs_modes(t + hseg, t_held, yt, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc_b, d, s, q)[0]
     y1 = rk4_update(y, hseg / 6.0, k1, k2, k3, k4)
     if bristle:
-        y1 = with_bristle(y1, lugre_bristle_exact(p, y[ZB], (y1[X] - y[X]) / hseg, hseg, Fc_a))
+        y1 = with_bristle(y1, bristle_exact(p, y[ZB], (y1[X] - y[X]) / hseg, hseg, Fc_a))
     return y1
 
 

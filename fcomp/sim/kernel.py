@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from fcomp.sim.blocks.delay import ring_slots, ring_value
-from fcomp.sim.blocks.friction import coulomb_level, friction_force, has_bristle, lugre_bristle_exact
+from fcomp.sim.blocks.friction import bristle_exact, coulomb_level, friction_force, has_bristle
 from fcomp.sim.blocks.observer import (compensation_estimate, compensation_sign, estimate,
                                        observer_rate, projected_z)
 from fcomp.sim.blocks.predictor import predict_velocity
@@ -291,7 +291,7 @@ def simulate_kernel(p, y0, log, stop):
         yt = stage(y, half, k1)
         zb = yt[ZB]
         if exp_bristle:  # z_d over [t, t + h/2] at the mean velocity of that interval
-            zb = lugre_bristle_exact(p, y[ZB], k1[X], half, Fc)
+            zb = bristle_exact(p, y[ZB], k1[X], half, Fc)
         x_o, v_o, vmd, xmd = measure(buf, i + 0.5 - dh, i + 0.5 - dhm, i, s, yt, p,
                                      nx, nv)
         k2 = rhs(t + half, t, yt, p, x_o, v_o, vmd, xmd, zb)[0]
@@ -299,7 +299,7 @@ def simulate_kernel(p, y0, log, stop):
         yt = stage(y, half, k2)
         zb = yt[ZB]
         if exp_bristle:
-            zb = lugre_bristle_exact(p, y[ZB], k2[X], half, Fc)
+            zb = bristle_exact(p, y[ZB], k2[X], half, Fc)
         if dh == 0.0 or dhm == 0.0:  # else: the same samples as stage 2, already read
             x_o, v_o, vmd, xmd = measure(buf, i + 0.5 - dh, i + 0.5 - dhm, i, s, yt, p,
                                          nx, nv)
@@ -308,7 +308,7 @@ def simulate_kernel(p, y0, log, stop):
         yt = stage(y, h, k3)
         zb = yt[ZB]
         if exp_bristle:
-            zb = lugre_bristle_exact(p, y[ZB], k3[X], h, Fc)
+            zb = bristle_exact(p, y[ZB], k3[X], h, Fc)
         x_o, v_o, vmd, xmd = measure(buf, i + 1.0 - dh, i + 1.0 - dhm, i, s, yt, p,
                                      nx, nv)
         k4 = rhs(t + h, t, yt, p, x_o, v_o, vmd, xmd, zb)[0]
@@ -316,7 +316,7 @@ def simulate_kernel(p, y0, log, stop):
         zb_start = y[ZB]
         y = rk4_update(y, h6, k1, k2, k3, k4)
         if exp_bristle:  # z_d by its exact solution at the step's mean velocity, not by RK4
-            y = with_bristle(y, lugre_bristle_exact(p, zb_start, (y[X] - x_start) / h, h, Fc))
+            y = with_bristle(y, bristle_exact(p, zb_start, (y[X] - x_start) / h, h, Fc))
         ok = True
         for j in range(NSTATE):
             ok = ok and math.isfinite(y[j])

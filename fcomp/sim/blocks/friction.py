@@ -119,16 +119,24 @@ def friction_force(p, t: float, v: float, u: float, zb: float):
 
 
 @njit(inline=True)
-def lugre_bristle_exact(p, zb0: float, v: float, tau: float, Fc: float) -> float:
-    """LuGre bristle state after time tau with v held: the exact solution of eq. (68),
-    z = z_ss + (z0 - z_ss) exp(-a tau) with a = sigma0|v|/h(v), z_ss = h(v) sgn(v)/sigma0.
+def bristle_level(p, v: float, Fc: float) -> float:
+    """h(v) of a bristle model's dz_d/dt = v - sigma0 |v| z_d / h(v) [N]: LuGre's Stribeck
+    curve, eq. (70)."""
+    return stribeck(v, Fc, p.friction_Fs, p.friction_v_s)
+
+
+@njit(inline=True)
+def bristle_exact(p, zb0: float, v: float, tau: float, Fc: float) -> float:
+    """The bristle state after time tau with v held: the exact solution of eq. (68) (and of
+    any model with a bristle state, fcomp.model.friction_models), z = z_ss + (z0 - z_ss)
+    exp(-a tau) with a = sigma0|v|/h(v), z_ss = h(v) sgn(v)/sigma0.
 
     The method "rk4_lugre_exp" holds v at the mean velocity of the interval, which RK4
     already knows: (x(t + tau) - x(t))/tau, i.e. the previous stage's velocity for a stage
     and the RK4 quadrature (k1 + 2 k2 + 2 k3 + k4)[X]/6 for the step. That makes z exact for
     a frozen a(v) and, with a(v) small (sticking), z(t + tau) = z0 + x(t + tau) - x(t) to
     RK4's accuracy, where the end-point velocity would be first order. (bench/convergence.py)"""
-    hv = stribeck(v, Fc, p.friction_Fs, p.friction_v_s)
+    hv = bristle_level(p, v, Fc)
     a = p.friction_sigma0 * abs(v) / hv
     if a == 0.0:
         return zb0 + v * tau
