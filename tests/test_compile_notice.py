@@ -98,3 +98,30 @@ def test_the_install_step_says_compiling_only_for_what_it_compiles(monkeypatch, 
     fcomp.sim.warm.main()
     assert capsys.readouterr().out == ("fcomp: kernels already compiled for this machine "
                                        "(numba's cache)\n")
+
+
+def test_a_change_to_a_block_the_kernel_calls_changes_its_cache_key(tmp_path):
+    """numba keys a cached kernel by its own file only; fcomp's key also holds the text of
+    every kernel source (fcomp.sim.jit.sources_digest), so that editing a block
+    (fcomp/sim/blocks/friction.py) or a code (fcomp/model/registry.py) compiles the kernels
+    again instead of loading the old law."""
+    import shutil
+    from pathlib import Path
+
+    from fcomp.sim import jit, kernel
+
+    package = Path(jit.__file__).resolve().parents[1]
+    for folder in ("sim", "model", "report"):
+        shutil.copytree(package / folder, tmp_path / folder,
+                        ignore=shutil.ignore_patterns("__pycache__"))
+    before = jit.sources_digest(tmp_path)
+    report = tmp_path / "report" / "tables.py"
+    report.write_text(report.read_text() + "\n# not a kernel source\n")
+    assert jit.sources_digest.__wrapped__(tmp_path) == before
+    block = tmp_path / "sim" / "blocks" / "friction.py"
+    block.write_text(block.read_text() + "\n# a changed law\n")
+    assert jit.sources_digest.__wrapped__(tmp_path) != before
+    sim.simulate(QUICK)  # the rk4 kernel loaded (or compiled) in this process
+    dispatcher = kernel.simulate_kernel
+    key = dispatcher._cache._index_key(dispatcher.signatures[0], dispatcher.targetctx.codegen())
+    assert key[-1] == jit.sources_digest()

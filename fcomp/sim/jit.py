@@ -8,9 +8,10 @@ stop flag when Ctrl-C comes.
 With NUMBA_DISABLE_JIT=1 numba returns the Python functions themselves, so the same source
 runs under coverage and a debugger.
 
-numba's cache on disk is used through :class:`RepairingCache`, which survives two faults of
-its surroundings with one line on stderr each, once per process, instead of a traceback in
-every command:
+numba's cache on disk is used through :class:`RepairingCache`, whose key holds the text of
+every kernel source (:func:`sources_digest`: numba's own key sees only the function's file,
+not the blocks it calls), and which survives two faults of its surroundings with one line on
+stderr each, once per process, instead of a traceback in every command:
 
 - a damaged cache (an index or data file cut short or overwritten, in the package's
   ``__pycache__`` or numba's user cache): numba would raise the unpickling error on every
@@ -23,8 +24,11 @@ every command:
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import os
 import sys
+from pathlib import Path
 
 import numba
 from numba.core.caching import FunctionCache
@@ -44,9 +48,34 @@ def _say(key: str, message: str) -> None:
         print(f"fcomp: warning: {message}", file=sys.stderr, flush=True)
 
 
+#: The folders whose modules a kernel compiles from: the blocks, the kernels and their
+#: packing (fcomp/sim), and the codes and declarations they read as constants (fcomp/model).
+KERNEL_SOURCES = ("sim", "model")
+
+
+@functools.lru_cache(maxsize=None)
+def sources_digest(root: Path = Path(__file__).resolve().parents[1]) -> str:
+    """SHA-256 of the text of every module under ``root``'s :data:`KERNEL_SOURCES` folders.
+
+    numba keys a cached function by its own file's stamp and bytecode only, so a kernel
+    compiled before a change to a block it calls (fcomp/sim/blocks/friction.py), or to a
+    code it reads as a constant (fcomp/model/registry.py), would be loaded unchanged and
+    run the old law. This digest joins the key (:class:`RepairingCache`), so that such a
+    change compiles the kernels again."""
+    h = hashlib.sha256()
+    for folder in KERNEL_SOURCES:
+        for path in sorted((root / folder).rglob("*.py")):
+            h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()
+
+
 class RepairingCache(FunctionCache):
-    """numba's per-function cache, except that a cache entry that cannot be read is
-    treated as missing: the function is compiled again and the entry rewritten."""
+    """numba's per-function cache, keyed besides by :func:`sources_digest`, except that a
+    cache entry that cannot be read is treated as missing: the function is compiled again
+    and the entry rewritten."""
+
+    def _index_key(self, sig, codegen):
+        return (*super()._index_key(sig, codegen), sources_digest())
 
     def load_overload(self, sig, target_context):
         try:
