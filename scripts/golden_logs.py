@@ -78,6 +78,13 @@ CONFIGS = {
                             "predictor.name": "heun", "observer.sign": "tanh",
                             "observer.sign_eps": 1e-2, "solver.method": "rk4_events",
                             "solver.step": 1e-3, "solver.horizon": 2.0},
+    # Dahl's model, under the exact bristle step and the event method
+    "dahl_exp_pade1": {**TABLE2, "friction.model": "dahl", "predictor.name": "pade1",
+                       "solver.method": "rk4_lugre_exp", "solver.step": 5e-4,
+                       "solver.horizon": 2.0},
+    "events_dahl_euler": {**TABLE2, "friction.model": "dahl", "predictor.name": "euler",
+                          "measurement.delay": 0.2, "solver.method": "rk4_events",
+                          "solver.step": 2.5e-4, "solver.horizon": 2.0},
     # no feedback: the reference is the applied force (5 N > Fc, the mass breaks away)
     "open_loop_coulomb": {"friction.model": "coulomb", "controller.form": "open_loop",
                           "reference.amplitude": 5.0, "solver.horizon": 1.0,

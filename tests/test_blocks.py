@@ -290,7 +290,8 @@ def test_stribeck_curve_eq70():
 
 
 def _friction_oracle(name, v, u, z, Fc, Fs, Fv, v_s, sigma0, sigma1, band):
-    """(F, dz_d/dt) of each friction model, written from the paper's equations."""
+    """(F, dz_d/dt) of each friction model, written from the paper's equations (and from
+    Dahl's, which the paper does not use)."""
     sgn = float(np.sign(v))
     if name == "none":
         return 0.0, 0.0
@@ -304,6 +305,8 @@ def _friction_oracle(name, v, u, z, Fc, Fs, Fv, v_s, sigma0, sigma1, band):
         return sigma0 * z + sigma1 * zdot + Fv * v, zdot
     if name == "stick_slip":  # Karnopp: inside the band, balance u up to Fs
         return (min(max(u, -Fs), Fs) if abs(v) < band else Fc * sgn), 0.0
+    if name == "dahl":  # Dahl (1968): dz/dt = v - sigma0 |v| z / Fc, F = sigma0 z
+        return sigma0 * z, v - sigma0 * abs(v) * z / Fc
     raise KeyError(name)
 
 

@@ -108,7 +108,8 @@ def _converges(model: str, method: str) -> None:
     """The bristle state's transient (a time constant of about 0.1 ms here) has no closed
     form: against plain RK4 at 1e-6 s, the method's error falls at least like h^2.5 from
     h to h/2 (RK4, with the exponential bristle step on each stage; measured 3.1-3.9) and
-    is below 1e-4 m/s at h/2."""
+    is below 1e-4 m/s at h/2, unless it is at round-off already at h (Dahl's model under
+    plain RK4: 4e-11 m/s at h = 2e-5 s, the reference's own rounding)."""
     ref = simulate({**BASE, "friction.model": model, "solver.method": "rk4",
                     "solver.step": 1e-6}).data["v"]
     h = {"rk4": 2e-5, "rk4_lugre_exp": 1e-4, "rk4_events": 5e-4}[method]
@@ -118,4 +119,6 @@ def _converges(model: str, method: str) -> None:
                       "solver.step": step})
         assert r.status == "ok" and np.all(r.data["v"] > 0)
         errs.append(float(np.max(np.abs(r.data["v"] - ref))))
-    assert errs[1] <= 1e-4 and errs[0] / errs[1] >= 2 ** 2.5, (model, method, errs)
+    converged = errs[0] <= 1e-9 * float(np.max(np.abs(ref)))
+    assert errs[1] <= 1e-4 and (converged or errs[0] / errs[1] >= 2 ** 2.5), (model, method,
+                                                                            errs)

@@ -9,6 +9,7 @@ import typing
 import pytest
 
 from fcomp import ParameterError, make_params, simulate
+from fcomp.model.friction_models import BY_NAME as FRICTION_BY_NAME
 from fcomp.model.params import SimParams
 from fcomp.model.registry import CHOICES
 
@@ -37,6 +38,8 @@ SMOKE = [(dotted, name) for dotted, reg in CHOICES.items() for name in reg]
 @pytest.mark.parametrize("dotted, name", SMOKE, ids=[f"{d}={n}" for d, n in SMOKE])
 def test_every_registered_name_runs(dotted, name):
     over = {dotted: name, "solver.horizon": 0.3, "solver.step": 1e-4}
+    if dotted == "friction.model" and FRICTION_BY_NAME[name].bristle:
+        over["solver.method"] = "rk4_lugre_exp"  # Dahl's undamped bristles: stiff for RK4
     if (dotted, name) == ("predictor.name", "general"):
         over["predictor.coeffs"] = [0.05]
     r = simulate(over)

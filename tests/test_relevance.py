@@ -11,6 +11,7 @@ import pytest
 
 from fcomp import simulate
 from fcomp.errors import ParameterError
+from fcomp.model.friction_models import BY_NAME as FRICTION_BY_NAME
 from fcomp.model.params import flatten, make_params
 from fcomp.model.registry import CHOICES
 from fcomp.model.relevance import FRICTION_USES, acting, unused
@@ -20,10 +21,12 @@ SHORT = {"solver.step": 1e-3, "solver.horizon": 1.5, "controller.Kp": 4.0,
 MOTION = ("x", "v", "u")
 
 #: Runs that between them leave every kind of parameter unused somewhere.
-LUGRE = {"solver.method": "rk4_lugre_exp", "solver.step": 5e-4}  # stiff under plain RK4
+#: the models with a bristle state (LuGre, Dahl) are stiff under plain RK4
+LUGRE = {"solver.method": "rk4_lugre_exp", "solver.step": 5e-4}
 
 SETTINGS = [
-    {"friction.model": m, **(LUGRE if m == "lugre" else {})} for m in FRICTION_USES
+    {"friction.model": m, **(LUGRE if FRICTION_BY_NAME[m].bristle else {})}
+    for m in FRICTION_USES
 ] + [
     {"observer.compensation": False},
     {"predictor.name": "exact", "observer.g": "power"},
@@ -77,7 +80,7 @@ def test_a_parameter_that_does_not_act_changes_nothing(setting):
 @pytest.mark.parametrize("model", [m for m in FRICTION_USES if m != "none"])
 def test_the_friction_parameters_a_model_uses_do_act(model):
     setting = {"friction.model": model, "friction.stick_band": 0.05,
-               **(LUGRE if model == "lugre" else {})}
+               **(LUGRE if FRICTION_BY_NAME[model].bristle else {})}
     base = _motion(setting)
     for name in FRICTION_USES[model]:
         field = f"friction.{name}"

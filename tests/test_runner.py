@@ -122,7 +122,7 @@ def test_diverged_and_unsettled_runs_are_rows_not_crashes(tmp_path):
 def test_bad_configs_name_file_and_key(tmp_path):
     cases = {
         'name = "x"\n[base]\n"observer.kk" = 1\n': "observer.kk",
-        'name = "x"\n[base]\n"friction.model" = "dahl"\n': "lugre",
+        'name = "x"\n[base]\n"friction.model" = "lugr"\n': "lugre",
         'name = "x"\n[[sweep]]\n"measurement.delay" = []\n': "non-empty",
         'name = "x"\n[[sweep]]\n"observer.k" = [1, 1]\n': "duplicate run",
         'name = "x"\n[[sweep]]\ncase = ["exact"]\n': "unknown case",

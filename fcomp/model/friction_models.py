@@ -43,6 +43,9 @@ MODELS: tuple[FrictionModel, ...] = (
                   "LuGre, eqs. (68)-(70): F = sigma0 z + sigma1 dz/dt + Fv v"),
     FrictionModel("stick_slip", 4, ("Fc", "Fs", "stick_band"), "Fs", False,
                   "Karnopp: sticks while |u| <= Fs inside |v| < stick_band, else Fc sgn(v)"),
+    FrictionModel("dahl", 5, ("Fc", "sigma0"), None, True,
+                  "Dahl: dz/dt = v - sigma0 |v| z / Fc, F = sigma0 z (Dahl 1968; Canudas de Wit "
+                  "et al. 1995, sec. II)", positive=("Fc",)),
 )
 
 #: name -> model.

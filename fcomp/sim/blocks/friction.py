@@ -1,4 +1,12 @@
-"""Friction on the mass: Coulomb (eq. 2), LuGre (eqs. 68-71) and the stick-slip variant.
+"""Friction on the mass: Coulomb (eq. 2), LuGre (eqs. 68-71), the stick-slip variant and
+Dahl's model. Each is declared in fcomp.model.friction_models; its law is here.
+
+Dahl's model (P. R. Dahl, "A solid friction model", The Aerospace Corporation, TOR-0158
+(3107-18)-1, 1968), in the first-order form of C. Canudas de Wit, H. Olsson, K. J. Astrom
+and P. Lischinsky, "A new model for control of systems with friction", IEEE Trans. Autom.
+Control 40(3), 1995, section II: dz/dt = v - sigma0 |v| z / Fc, F = sigma0 z. It is LuGre
+with h(v) = Fc and no damping or viscous term, and shares its bristle state and its exact
+step.
 
 All forces in N, velocities in m/s. ``sgn(0) = 0`` as in Simulink's Coulomb and Viscous
 Friction block, which the paper used for Table 2.
@@ -19,6 +27,7 @@ COULOMB = FRICTION["coulomb"]
 COULOMB_VISCOUS = FRICTION["coulomb_viscous"]
 LUGRE = FRICTION["lugre"]
 STICK_SLIP = FRICTION["stick_slip"]
+DAHL = FRICTION["dahl"]
 
 
 def _mask(models) -> int:
@@ -82,6 +91,12 @@ def lugre_force(v: float, z: float, zdot: float, sigma0: float, sigma1: float, F
 
 
 @njit
+def dahl_zdot(v: float, z: float, Fc: float, sigma0: float) -> float:
+    """Dahl's dz/dt = v - sigma0 |v| z / Fc [m/s] (his force F = sigma0 z)."""
+    return v - sigma0 * abs(v) / Fc * z
+
+
+@njit
 def karnopp_force(v: float, u: float, Fc: float, Fs: float, band: float) -> float:
     """Stick-slip Coulomb friction (Karnopp): inside |v| < band the friction balances the
     applied force u up to the break-away level Fs; outside it is Fc*sgn(v). [N]"""
@@ -105,6 +120,10 @@ def friction_force(p, t: float, v: float, u: float, zb: float):
         Fc = coulomb_level(t, p.friction_Fc, p.friction_fc_ramp, p.friction_fc_step,
                            p.friction_fc_step_time)
         return Fc * sgn(v), 0.0
+    if code == DAHL:
+        Fc = coulomb_level(t, p.friction_Fc, p.friction_fc_ramp, p.friction_fc_step,
+                           p.friction_fc_step_time)
+        return p.friction_sigma0 * zb, dahl_zdot(v, zb, Fc, p.friction_sigma0)
     if code == COULOMB_VISCOUS:
         Fc = coulomb_level(t, p.friction_Fc, p.friction_fc_ramp, p.friction_fc_step,
                            p.friction_fc_step_time)
@@ -121,7 +140,9 @@ def friction_force(p, t: float, v: float, u: float, zb: float):
 @njit(inline=True)
 def bristle_level(p, v: float, Fc: float) -> float:
     """h(v) of a bristle model's dz_d/dt = v - sigma0 |v| z_d / h(v) [N]: LuGre's Stribeck
-    curve, eq. (70)."""
+    curve, eq. (70); Fc for Dahl's model."""
+    if p.friction_model == DAHL:
+        return Fc
     return stribeck(v, Fc, p.friction_Fs, p.friction_v_s)
 
 
@@ -187,11 +208,13 @@ def mode_friction(p, Fc: float, d: float, v: float, u: float, zb: float):
     over a segment: returns (F [N], dz_d/dt [m/s]). For a Coulomb-type model, d = +-1 is
     sliding, F = Fc d (+ Fv v for coulomb_viscous; Karnopp's stick_slip slides at Fc), and
     d = 0 is sticking, where the friction balances the applied force u exactly (the mode
-    holds only while |u| <= static_level). LuGre and none do not depend on d."""
+    holds only while |u| <= static_level). LuGre, Dahl and none do not depend on d."""
     code = p.friction_model
     if code == LUGRE:
         dzb = lugre_zdot(v, zb, Fc, p.friction_Fs, p.friction_v_s, p.friction_sigma0)
         return lugre_force(v, zb, dzb, p.friction_sigma0, p.friction_sigma1, p.friction_Fv), dzb
+    if code == DAHL:
+        return p.friction_sigma0 * zb, dahl_zdot(v, zb, Fc, p.friction_sigma0)
     if code == NONE:
         return 0.0, 0.0
     if d == 0.0 and can_stick(code):
