@@ -5,7 +5,8 @@
 PATH is another checkout of fcomp (for example ``git worktree add /tmp/before HEAD~3``).
 Each repetition runs one fresh process per checkout, alternating A B A B, and each process
 times one ``simulate()`` call in process CPU time (numba cache warm; CPU time leaves out
-waiting for a core on a shared machine) for a Coulomb and a LuGre run at h = 1e-5. Medians per step are printed as a markdown table; the logs
+waiting for a core on a shared machine) for a Coulomb and a LuGre run at h = 1e-5 under
+plain RK4 and a Coulomb run at h = 1e-4 under rk4_events. Medians per step are printed as a markdown table; the logs
 of the two checkouts are compared too (bit-identical or not).
 """
 
@@ -25,8 +26,12 @@ CHILD = r"""
 import hashlib, json, sys, time
 from fcomp import simulate
 out = {}
-for fr in ("coulomb", "lugre"):
-    p = {"friction.model": fr, "solver.step": 1e-5, "solver.horizon": float(sys.argv[1])}
+CASES = {"coulomb": {"friction.model": "coulomb", "solver.step": 1e-5},
+         "lugre": {"friction.model": "lugre", "solver.step": 1e-5},
+         "coulomb rk4_events": {"friction.model": "coulomb", "solver.method": "rk4_events",
+                                "solver.step": 1e-4}}
+for fr, case in CASES.items():
+    p = {**case, "solver.horizon": float(sys.argv[1])}
     simulate({**p, "solver.horizon": 0.01})  # load the cached kernel
     c0 = time.process_time()
     r = simulate(p)
@@ -60,7 +65,7 @@ def main() -> None:
             runs[name].append(child(path, a.horizon))
     print(f"| friction | this ns/step | other ns/step | this / other | logs bit-identical |")
     print("|---|---|---|---|---|")
-    for fr in ("coulomb", "lugre"):
+    for fr in ("coulomb", "lugre", "coulomb rk4_events"):
         med = {n: statistics.median(r[fr]["ns_per_step"] for r in rs) for n, rs in runs.items()}
         same = runs["this"][0][fr]["log"] == runs["other"][0][fr]["log"]
         print(f"| {fr} | {med['this']:.0f} | {med['other']:.0f} | "
