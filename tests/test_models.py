@@ -12,7 +12,6 @@ physics) fails here, and so does a model missing from a derived table.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,7 +24,6 @@ from fcomp.sim.blocks import friction
 from fcomp.sim.packing import pack
 from fcomp.sim.simulate import simulate
 
-ROOT = Path(__file__).resolve().parents[1]
 
 M, FORCE, V0, HORIZON = 5.0, 10.0, 0.5, 1.0
 BASE = {"controller.form": "open_loop", "observer.compensation": False,
@@ -84,12 +82,6 @@ def test_a_code_without_its_branch_gives_no_force_but_nan():
         F, _ = friction.mode_friction(kp, 4.0, d, 0.1 * d, 1.0, 0.0)
         assert math.isnan(F), d
 
-
-def test_the_docs_list_every_friction_model():
-    row = next(line for line in (ROOT / "docs" / "configs.md").read_text().splitlines()
-               if line.startswith("| `friction.model`"))
-    listed = row.split("|")[3]
-    assert [n.strip(" `") for n in listed.split(",")] == list(FRICTION)
 
 
 @pytest.mark.parametrize("method", sorted(METHOD))

@@ -5,6 +5,7 @@ name runs through the kernel."""
 from __future__ import annotations
 
 import typing
+from pathlib import Path
 
 import pytest
 
@@ -12,6 +13,8 @@ from fcomp import ParameterError, make_params, simulate
 from fcomp.model.friction_models import BY_NAME as FRICTION_BY_NAME
 from fcomp.model.params import SimParams
 from fcomp.model.registry import CHOICES
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _literal_values(dotted: str) -> tuple:
@@ -44,3 +47,30 @@ def test_every_registered_name_runs(dotted, name):
         over["predictor.coeffs"] = [0.05]
     r = simulate(over)
     assert r.status == "ok" and len(r.t) == 301
+
+
+def test_the_docs_name_every_registered_choice():
+    """docs/configs.md's row of each model choice names every registered name of it."""
+    rows = (ROOT / "docs" / "configs.md").read_text().splitlines()
+    for dotted, registry in CHOICES.items():
+        row = next(line for line in rows if line.startswith(f"| `{dotted}`"))
+        missing = [name for name in registry if f"`{name}`" not in row.split("|", 3)[3]]
+        assert missing == [], (dotted, missing)
+
+
+def test_the_declarations_give_the_registries():
+    """Each registry is its declarations' name -> code, and the relevance tables their
+    parameters (fcomp.model.variants, fcomp.model.friction_models)."""
+    from fcomp.model import friction_models, relevance, variants
+
+    declared = {"friction.model": friction_models.MODELS, "observer.g": variants.G_FUNCTIONS,
+                "observer.sign": variants.SIGNS, "predictor.name": variants.PREDICTORS,
+                "reference.kind": variants.REFERENCES,
+                "controller.form": variants.CONTROLLER_FORMS,
+                "solver.method": variants.METHODS,
+                "measurement.interp": variants.DELAY_INTERPS}
+    assert set(declared) == set(CHOICES)
+    for dotted, decls in declared.items():
+        assert CHOICES[dotted] == {d.name: d.code for d in decls}, dotted
+    assert relevance.PREDICTOR_USES == {d.name: d.uses for d in variants.PREDICTORS}
+    assert relevance.FRICTION_USES == {d.name: d.uses for d in friction_models.MODELS}

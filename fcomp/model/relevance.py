@@ -32,8 +32,10 @@ from __future__ import annotations
 
 from typing import Any
 
+from fcomp.model import variants
 from fcomp.model.friction_models import MODELS as FRICTION_MODELS
 from fcomp.model.params import SimParams, flatten
+from fcomp.model.variants import uses
 
 #: The friction parameters each friction model uses (besides Fc's drift, which every
 #: model with a Coulomb level uses), from its declaration (fcomp.model.friction_models).
@@ -43,17 +45,17 @@ FRICTION_USES = {m.name: m.uses for m in FRICTION_MODELS}
 #: reading friction.rest_velocity acts on them, under rk4_events.
 STICKING_MODELS = tuple(m.name for m in FRICTION_MODELS if m.static is not None)
 
-#: Predictors that read the delayed velocity through no L(s) filter.
-NO_FILTER_PREDICTORS = ("exact", "none")
+#: The parameters each observer function g, sign, predictor and reference reads, from
+#: their declarations (fcomp.model.variants); a parameter of those sections that the
+#: run's choice does not read does not act.
+G_USES = uses(variants.G_FUNCTIONS)
+SIGN_USES = uses(variants.SIGNS)
+PREDICTOR_USES = uses(variants.PREDICTORS)
+REFERENCE_USES = uses(variants.REFERENCES)
 
-#: The reference parameters each reference uses (besides amplitude).
-REFERENCE_USES = {
-    "step": ("start",),
-    "square": ("period",),
-    "triangle": ("period",),
-    "sine": ("frequency",),
-    "ramp": ("start",),
-}
+
+def _read_by_some(table: dict[str, tuple[str, ...]]) -> set[str]:
+    return {name for used in table.values() for name in used}
 
 
 def unused(p: SimParams) -> set[str]:
@@ -69,16 +71,13 @@ def unused(p: SimParams) -> set[str]:
         out |= {f"observer.{n}" for n, _ in p.observer if n != "compensation"}
         out |= {f"predictor.{n}" for n, _ in p.predictor}
     else:
-        g = p.observer.g
-        out |= {"observer.alpha"} if g != "lncosh" else set()
-        out |= {"observer.mu"} if g != "power" else set()
-        out |= {"observer.sign_eps"} if p.observer.sign == "sgn" else set()
-        if p.predictor.name in NO_FILTER_PREDICTORS:
-            out.add("predictor.N")
-        if p.predictor.name != "general":
-            out.add("predictor.coeffs")
-    ref = set(REFERENCE_USES[p.reference.kind])
-    out |= {f"reference.{n}" for n in ("start", "period", "frequency") if n not in ref}
+        read = set(G_USES[p.observer.g]) | set(SIGN_USES[p.observer.sign])
+        out |= {f"observer.{n}" for n in _read_by_some(G_USES) | _read_by_some(SIGN_USES)
+                if n not in read}
+        read = set(PREDICTOR_USES[p.predictor.name])
+        out |= {f"predictor.{n}" for n in _read_by_some(PREDICTOR_USES) if n not in read}
+    read = set(REFERENCE_USES[p.reference.kind])
+    out |= {f"reference.{n}" for n in _read_by_some(REFERENCE_USES) if n not in read}
     if not p.reference.filter:
         out.add("reference.w_pc")
     m = p.measurement
