@@ -55,6 +55,7 @@ REFERENCE_USES = uses(variants.REFERENCES)
 
 
 def _read_by_some(table: dict[str, tuple[str, ...]]) -> set[str]:
+    """The parameters that at least one choice of ``table`` reads."""
     return {name for used in table.values() for name in used}
 
 
@@ -62,11 +63,11 @@ def unused(p: SimParams) -> set[str]:
     """The dotted names of the parameters that do not act on a run with parameters ``p``."""
     out: set[str] = set()
     fr = p.friction
-    uses = set(FRICTION_USES[fr.model])
-    if uses:
-        uses |= {"fc_ramp", "fc_step"} | ({"fc_step_time"} if fr.fc_step != 0 else set())
+    used = set(FRICTION_USES[fr.model])
+    if used:
+        used |= {"fc_ramp", "fc_step"} | ({"fc_step_time"} if fr.fc_step != 0 else set())
     out |= {f"friction.{n}" for n, _ in fr
-            if n not in ("model", "rest_velocity") and n not in uses}
+            if n not in ("model", "rest_velocity") and n not in used}
     if not p.observer.compensation:
         out |= {f"observer.{n}" for n, _ in p.observer if n != "compensation"}
         out |= {f"predictor.{n}" for n, _ in p.predictor}
