@@ -9,7 +9,7 @@ Here every discontinuity of the loop is a *mode*, held constant over a segment:
     d  the direction of the mass: +1 or -1 sliding, 0 at rest. For the Coulomb-type models
        (coulomb, coulomb_viscous, stick_slip) d = 0 is sticking: v = 0 exactly, x constant,
        and the friction force equals the applied force u while |u| <= the static level
-       (fcomp.sim.blocks.friction.static_level). For none and LuGre, d is the sign of v.
+       (fcomp.sim.blocks.friction.static_level). For none, LuGre and Dahl, d is the sign of v.
     s  the sign of the compensation and the observer, sgn(v_hat) of eqs. (32)-(35)
        (sgn(v_o) without prediction); for the "exact" predictor s = d. With
        observer.sign = "deadband", s = 0 while |v_hat| <= eps; with "tanh" the sign is
