@@ -30,6 +30,7 @@ from fcomp.sweep.runner import sweep
 
 from test_faults import FCOMP  # the console script, as a user starts it
 from test_faults import SHORT as _FOUR_RUNS
+from test_faults import one_line, popen, wait_for  # the same helpers, one copy
 
 #: tests/test_faults.py's four Coulomb runs of a few ms each, as a paper-table result.
 SHORT = "paper_table = 2\n" + _FOUR_RUNS
@@ -52,30 +53,8 @@ def _write(tmp_path: Path, text: str, name: str = "cfg.toml") -> Path:
     return path
 
 
-def one_line(stderr: str) -> str:
-    """The single line of a user error (no traceback, nothing else)."""
-    lines = [line for line in stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and "Traceback" not in stderr, stderr
-    return lines[0]
-
-
 def invoke(*args) -> "CliRunner.Result":
     return CliRunner().invoke(app, [str(a) for a in args])
-
-
-def popen(*args, **kw) -> subprocess.Popen:
-    return subprocess.Popen([str(FCOMP), *map(str, args)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
-
-
-def wait_for(predicate, timeout: float, step: float = 0.05):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        time.sleep(step)
-    return predicate()
 
 
 def rows(out: Path, name: str = "short") -> pd.DataFrame:
