@@ -28,7 +28,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 FCOMP = Path(sys.executable).with_name("fcomp")
 
-#: LuGre runs of some 20 s each (2e6 steps of 1e-5 s of the rk4 kernel): long enough that
+#: LuGre runs of some 20 s each (2e7 steps of 1e-5 s of the rk4 kernel): long enough that
 #: the signal always comes in the middle of one.
 LONG = """
 name = "long"

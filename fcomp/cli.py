@@ -45,6 +45,13 @@ STYLE_HELP = "Figure style: screen, or paper for a column-width figure (3.5 in) 
 CONFIG_HELP = "Experiment config: a TOML file, or the name of a shipped one (fcomp configs)."
 
 
+def _width(width: int | None) -> int:
+    """``--width``, or the terminal's when it is not given (100 columns off a terminal)."""
+    import shutil
+
+    return shutil.get_terminal_size((100, 24)).columns if width is None else width
+
+
 def _fail(message: str, code: int = 2) -> None:
     typer.echo(f"fcomp: {message}", err=True)
     raise typer.Exit(code)
@@ -310,7 +317,6 @@ def tune(
     Example: fcomp tune table2 --param predictor.N --bounds 0.1 1000 --log --objective
     settling_time --only case=pade1 --out tmp
     """
-    import shutil
 
     from fcomp.experiment import config as cfg
     from fcomp.sweep.console import TuneProgress
@@ -326,8 +332,7 @@ def tune(
     if where:
         typer.echo("fcomp: --where is deprecated; use --only (it takes the same KEY=VALUE)",
                    err=True)
-    if width is None:
-        width = shutil.get_terminal_size((100, 24)).columns
+    width = _width(width)
     try:
         exp = select(cfg.load(config), parse_only([*only, *where]))
         spec = TuneSpec(param, bounds[0], bounds[1], log=log, objective=objective, grid=grid,
@@ -369,21 +374,19 @@ def report(
 
     Example: fcomp report results --format markdown
     """
-    import shutil
 
     from fcomp.errors import ParameterError
     from fcomp.report.tables import find_results, report as make_report
-
     from fcomp.studies.tuned import find_tuned
 
-    if results.is_file() and not find_tuned(results):
+    tunings = find_tuned(results)
+    if results.is_file() and not tunings:
         _fail(f"{results}: not a tuning result (fcomp tune); for a sweep's tables give its "
               f"directory ({results.parent})")
-    if not find_results(results) and not find_tuned(results):
+    if not tunings and not find_results(results):
         _fail(f"{results}: no metrics.parquet or tuning result found "
               "(run fcomp sweep or fcomp tune first)")
-    if width is None:
-        width = shutil.get_terminal_size((100, 24)).columns
+    width = _width(width)
     try:
         text = make_report(results, format, width or None)
     except ParameterError as exc:
@@ -709,7 +712,6 @@ def params_cmd(
 
     Example: fcomp params observer; fcomp params --json-schema > fcomp-config.schema.json
     """
-    import shutil
 
     from fcomp.model.catalog import listing
     from fcomp.experiment.schema import config_schema
@@ -720,8 +722,7 @@ def params_cmd(
             _fail("--json-schema: describes a whole config file; give no PREFIX")
         typer.echo(json.dumps(config_schema(), indent=2))
         return
-    if width is None:
-        width = shutil.get_terminal_size((100, 24)).columns
+    width = _width(width)
     try:
         typer.echo(listing(prefix or "", width or None), nl=False)
     except ParameterError as exc:
@@ -744,13 +745,11 @@ def info_cmd(
 
     Example: fcomp info results/table3/metrics.parquet
     """
-    import shutil
 
     from fcomp.errors import ParameterError
     from fcomp.report.info import describe
 
-    if width is None:
-        width = shutil.get_terminal_size((100, 24)).columns
+    width = _width(width)
     try:
         text = describe(file, width or None)
     except ParameterError as exc:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import importlib
 import io
 import time
+from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
@@ -106,7 +107,6 @@ def test_a_change_to_a_block_the_kernel_calls_changes_its_cache_key(tmp_path):
     (fcomp/sim/blocks/friction.py) or a code (fcomp/model/registry.py) compiles the kernels
     again instead of loading the old law."""
     import shutil
-    from pathlib import Path
 
     from fcomp.sim import jit, kernel
 
@@ -125,3 +125,21 @@ def test_a_change_to_a_block_the_kernel_calls_changes_its_cache_key(tmp_path):
     dispatcher = kernel.simulate_kernel
     key = dispatcher._cache._index_key(dispatcher.signatures[0], dispatcher.targetctx.codegen())
     assert key[-1] == jit.sources_digest()
+
+
+def test_the_digest_covers_every_module_the_kernels_compile_from():
+    """Each fcomp module that a kernel, a block or packing.py imports is in the digest
+    (fcomp.sim.jit.KERNEL_SOURCES), but for fcomp.model.params, which only packing's
+    Python side reads (the kernel's parameter types are its signature, which numba keys)."""
+    import grimp
+
+    from fcomp.sim import jit
+
+    graph = grimp.build_graph("fcomp", include_external_packages=False)
+    compiled = {"fcomp.sim.kernel", "fcomp.sim.events", "fcomp.sim.packing",
+                *(m for m in graph.modules if m.startswith("fcomp.sim.blocks."))}
+    imported = {n for m in compiled for n in graph.find_modules_directly_imported_by(m)}
+    package = Path(jit.__file__).resolve().parents[1]
+    digested = {p.relative_to(package.parent).with_suffix("").as_posix().replace("/", ".")
+                for pattern in jit.KERNEL_SOURCES for p in package.glob(pattern)}
+    assert (compiled | imported) - {"fcomp.model.params", "fcomp.sim.blocks"} <= digested

@@ -230,6 +230,21 @@ def test_reproduction_counts_are_those_of_the_committed_results():
     assert not (moved["table2"] & (runs["table2"]["conditioned"] != False)).any()  # noqa: E712
 
 
+def test_readme_interrupt_numbers_are_the_benchmark_file():
+    """README's Ctrl-C figures against bench/results/interrupt_latency.json (written by
+    python bench/interrupt_latency.py --dask)."""
+    lat = json.loads((ROOT / "bench" / "results" / "interrupt_latency.json").read_text())
+    text = " ".join(README.read_text().split())
+    for name, label in (("run", "`fcomp run`"), ("sequential", "a sweep in one process"),
+                        ("loky", "on two loky workers")):
+        d = lat[name]
+        assert (f"{label} {d['median_s']:.3f} s ({d['min_s']:.3f}-{d['max_s']:.3f})"
+                in text), name
+    d = lat["dask"]
+    assert f"on a local Dask cluster {d['median_s']:.1f} s ({d['min_s']:.1f}-{d['max_s']:.1f})" \
+        in text
+
+
 def test_readme_speed_numbers_are_the_benchmark_file():
     """README's speed sentence against bench/results/bench.json and sweep_speed.json
     (written by make bench)."""

@@ -24,7 +24,8 @@ def _value(run: Run, key: str) -> Any:
     return flatten(run.params)[key]
 
 
-def _shown(value: Any) -> str:
+def shown_value(value: Any) -> str:
+    """A value as --only takes it and its messages show it: floats in %g."""
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
@@ -40,14 +41,14 @@ def select(exp: Experiment, only: dict[str, list[Any]], option: str = "--only") 
             raise ParameterError(f"{option} {key}: unknown key '{key}'{nearest(key, valid)}")
         present = list(dict.fromkeys(_value(r, key) for r in exp.runs))
         if not any(v in values for v in present):
-            asked = ", ".join(f"{key}={_shown(v)}" for v in values)
+            asked = ", ".join(f"{key}={shown_value(v)}" for v in values)
             raise ParameterError(
                 f"{option} {asked}: matches no run of {exp.path}; values of {key}: "
-                f"{', '.join(_shown(v) for v in present[:12])}" + (" ..." if len(present) > 12 else "")
+                f"{', '.join(shown_value(v) for v in present[:12])}" + (" ..." if len(present) > 12 else "")
             )
     runs = tuple(r for r in exp.runs if all(_value(r, k) in vs for k, vs in only.items()))
     if not runs:
-        asked = " ".join(f"{k}={'|'.join(map(_shown, vs))}" for k, vs in only.items())
+        asked = " ".join(f"{k}={'|'.join(map(shown_value, vs))}" for k, vs in only.items())
         raise ParameterError(f"{option} {asked}: no run of {exp.path} matches all of them")
     return dataclasses.replace(exp, runs=runs)
 

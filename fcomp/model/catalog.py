@@ -129,6 +129,4 @@ class _Null:
         pass
 
 
-# --- JSON Schema of a config file --------------------------------------------------------
-
 __all__ = ["ParameterInfo", "describe", "listing", "shown_default"]

@@ -51,6 +51,4 @@ MODELS: tuple[FrictionModel, ...] = (
 #: name -> model.
 BY_NAME = {m.name: m for m in MODELS}
 
-assert len({m.code for m in MODELS}) == len(MODELS), "two friction models share a code"
-
 __all__ = ["FrictionModel", "MODELS", "BY_NAME"]

@@ -18,7 +18,7 @@ from fcomp.model.variants import codes
 
 #: Friction models acting on the mass (eq. 2 and eqs. 68-70), declared in
 #: fcomp.model.friction_models with what they use and how they stick.
-FRICTION = {m.name: m.code for m in FRICTION_MODELS}
+FRICTION = codes(FRICTION_MODELS)
 
 #: The other model choices, declared in fcomp.model.variants with what they read.
 G_FUNCTION = codes(variants.G_FUNCTIONS)

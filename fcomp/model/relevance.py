@@ -39,7 +39,7 @@ from fcomp.model.variants import uses
 
 #: The friction parameters each friction model uses (besides Fc's drift, which every
 #: model with a Coulomb level uses), from its declaration (fcomp.model.friction_models).
-FRICTION_USES = {m.name: m.uses for m in FRICTION_MODELS}
+FRICTION_USES = uses(FRICTION_MODELS)
 
 #: Friction models with a stuck mode (fcomp.sim.blocks.friction.can_stick): the stiction
 #: reading friction.rest_velocity acts on them, under rk4_events.
@@ -59,6 +59,12 @@ def _read_by_some(table: dict[str, tuple[str, ...]]) -> set[str]:
     return {name for used in table.values() for name in used}
 
 
+#: The observer, predictor and reference parameters that some choice reads.
+OBSERVER_CHOICE_PARAMS = _read_by_some(G_USES) | _read_by_some(SIGN_USES)
+PREDICTOR_CHOICE_PARAMS = _read_by_some(PREDICTOR_USES)
+REFERENCE_CHOICE_PARAMS = _read_by_some(REFERENCE_USES)
+
+
 def unused(p: SimParams) -> set[str]:
     """The dotted names of the parameters that do not act on a run with parameters ``p``."""
     out: set[str] = set()
@@ -73,12 +79,11 @@ def unused(p: SimParams) -> set[str]:
         out |= {f"predictor.{n}" for n, _ in p.predictor}
     else:
         read = set(G_USES[p.observer.g]) | set(SIGN_USES[p.observer.sign])
-        out |= {f"observer.{n}" for n in _read_by_some(G_USES) | _read_by_some(SIGN_USES)
-                if n not in read}
+        out |= {f"observer.{n}" for n in OBSERVER_CHOICE_PARAMS if n not in read}
         read = set(PREDICTOR_USES[p.predictor.name])
-        out |= {f"predictor.{n}" for n in _read_by_some(PREDICTOR_USES) if n not in read}
+        out |= {f"predictor.{n}" for n in PREDICTOR_CHOICE_PARAMS if n not in read}
     read = set(REFERENCE_USES[p.reference.kind])
-    out |= {f"reference.{n}" for n in _read_by_some(REFERENCE_USES) if n not in read}
+    out |= {f"reference.{n}" for n in REFERENCE_CHOICE_PARAMS if n not in read}
     if not p.reference.filter:
         out.add("reference.w_pc")
     m = p.measurement

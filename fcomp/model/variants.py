@@ -93,14 +93,15 @@ DELAY_INTERPS = (
 )
 
 
-def codes(variants: tuple[Variant, ...]) -> dict[str, int]:
-    """name -> code of ``variants``, after checking that the codes are distinct."""
+def codes(variants) -> dict[str, int]:
+    """name -> code of ``variants`` (Variant or FrictionModel declarations), after checking
+    that the codes are distinct."""
     out = {v.name: v.code for v in variants}
     assert len(set(out.values())) == len(variants), f"two of {list(out)} share a code"
     return out
 
 
-def uses(variants: tuple[Variant, ...]) -> dict[str, tuple[str, ...]]:
+def uses(variants) -> dict[str, tuple[str, ...]]:
     """name -> the parameters each of ``variants`` reads."""
     return {v.name: v.uses for v in variants}
 

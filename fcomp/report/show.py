@@ -24,6 +24,7 @@ from fcomp.sim.metrics import RESPONSE_COLUMNS
 from fcomp.report.plot import MARKERS, PALETTE, STYLES, _save, check_figure_path
 from fcomp.report.sweep_plot import _value_name, only_rows, read_metrics, sweep_axes
 from fcomp.experiment.layout import CASE
+from fcomp.experiment.selection import shown_value
 
 #: The signals drawn without --signals: both are in every stored response.
 DEFAULT_SIGNALS = ("x", "e")
@@ -62,10 +63,6 @@ def stored(target: Path, run_hash: str) -> dict[str, np.ndarray] | None:
     return store.read_timeseries(target, run_hash) or store.read_response(target, run_hash)
 
 
-def _shown(v: Any) -> str:
-    return f"{v:g}" if isinstance(v, float) else str(v)
-
-
 def _selected(df, only: dict[str, list[Any]], results: Path):
     """The rows of ``df`` that ``only`` selects; a value no run takes is a ParameterError
     that lists the values there are."""
@@ -74,8 +71,8 @@ def _selected(df, only: dict[str, list[Any]], results: Path):
         if part.empty:
             present = list(dict.fromkeys(df[key].dropna())) if key in df else []
             raise ParameterError(
-                f"--only {', '.join(f'{key}={_shown(v)}' for v in values)}: matches no run of "
-                f"{results}; values of {key}: {', '.join(map(_shown, present[:12]))}"
+                f"--only {', '.join(f'{key}={shown_value(v)}' for v in values)}: matches no run of "
+                f"{results}; values of {key}: {', '.join(map(shown_value, present[:12]))}"
                 + (" ..." if len(present) > 12 else ""))
         df = part
     return df

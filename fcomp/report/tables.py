@@ -42,7 +42,7 @@ from fcomp.model.registry import REPORT_FORMATS as FORMATS
 from fcomp.experiment.stepcheck import exceeds, tolerance_text
 from fcomp.experiment.layout import CASE, TableLayout
 from fcomp.experiment.table import axis_label, cells
-from fcomp.report.textgrid import IN_RANGE, RANGE_MARK, STEP_MARK, tex_escape
+from fcomp.report.textgrid import IN_RANGE, MIN_ROW_WIDTH, RANGE_MARK, STEP_MARK, tex_escape
 from fcomp.report.tune_report import tuned_report
 from fcomp.studies.tuned import find_tuned
 
@@ -58,9 +58,6 @@ PAPER_N = 100.0
 #: Appended to such a range where the metric is missing in some of those runs (a response
 #: that never stays in the settling band, say): '11.29-12.79/—'.
 NO_VALUE_IN_SOME = "/—"
-
-#: Narrowest a wrapped row-name column gets, in characters.
-MIN_ROW_WIDTH = 24
 
 
 def result_cells(df: pd.DataFrame, layout: TableLayout, paper_table: int | None) -> pd.DataFrame:

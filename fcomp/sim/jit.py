@@ -48,14 +48,18 @@ def _say(key: str, message: str) -> None:
         print(f"fcomp: warning: {message}", file=sys.stderr, flush=True)
 
 
-#: The folders whose modules a kernel compiles from: the blocks, the kernels and their
-#: packing (fcomp/sim), and the codes and declarations they read as constants (fcomp/model).
-KERNEL_SOURCES = ("sim", "model")
+#: The modules a kernel compiles from (relative to fcomp/): the compile options, the
+#: kernels, the blocks they inline and the state and log indices of packing.py, and the
+#: codes and declarations they read as constants. Not the rest of fcomp/sim and fcomp/model
+#: (simulate.py, params.py, ...), whose edits leave the compiled code as it is.
+KERNEL_SOURCES = ("sim/jit.py", "sim/kernel.py", "sim/events.py", "sim/packing.py",
+                  "sim/blocks/*.py", "model/registry.py", "model/variants.py",
+                  "model/friction_models.py")
 
 
 @functools.lru_cache(maxsize=None)
 def sources_digest(root: Path = Path(__file__).resolve().parents[1]) -> str:
-    """SHA-256 of the text of every module under ``root``'s :data:`KERNEL_SOURCES` folders.
+    """SHA-256 of the text of the modules :data:`KERNEL_SOURCES` names under ``root``.
 
     numba keys a cached function by its own file's stamp and bytecode only, so a kernel
     compiled before a change to a block it calls (fcomp/sim/blocks/friction.py), or to a
@@ -63,8 +67,8 @@ def sources_digest(root: Path = Path(__file__).resolve().parents[1]) -> str:
     run the old law. This digest joins the key (:class:`RepairingCache`), so that such a
     change compiles the kernels again."""
     h = hashlib.sha256()
-    for folder in KERNEL_SOURCES:
-        for path in sorted((root / folder).rglob("*.py")):
+    for pattern in KERNEL_SOURCES:
+        for path in sorted(root.glob(pattern)):
             h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
     return h.hexdigest()
 

@@ -49,6 +49,10 @@ from fcomp.sim.warm import cached, warm_up
 from fcomp.sweep.workers import WorkerDied, children_ignore_ctrl_c, run_alone
 
 
+#: Told (runs done, runs in all, the row of the run that finished or None) as runs finish.
+Progress = Callable[[int, int, dict[str, Any] | None], None]
+
+
 @dataclass(frozen=True)
 class SweepSummary:
     """What a sweep did: counts, failures and where the tables are."""
@@ -161,7 +165,7 @@ def execute(
     force: bool = False,
     timeseries: bool = False,
     scheduler: str | None = None,
-    progress: Callable[[int, int, dict[str, Any] | None], None] | None = None,
+    progress: Progress | None = None,
     notify: Callable[[str], None] | None = None,
     responses: bool = True,
     claims: outdir.Claims | None = None,
@@ -172,7 +176,7 @@ def execute(
     (fcomp.sweep.outdir.Claims of ``target``, given by a caller that merges after; else this
     call's own) closes. ``progress(done, total, row)`` is
     called once with ``(0, total, None)`` before anything runs, then after every finished
-    run; ``notify`` receives messages such as :data:`COMPILING`; ``jobs`` reads as joblib's
+    run; ``notify`` receives messages such as fcomp.sim.warm.COMPILING; ``jobs`` reads as joblib's
     n_jobs (-1: all cores). ``responses=False`` keeps no response files (a later change of
     conventions then simulates those runs again instead of re-measuring them)."""
     jobs = effective_jobs(jobs)
@@ -213,7 +217,7 @@ class _Work:
     schemas: dict[str, Any]
     force: bool
     timeseries: bool
-    progress: Callable[[int, int, dict[str, Any] | None], None] | None
+    progress: Progress | None
     total: int
     responses: bool = True
     claims: Any = None  # fcomp.sweep.outdir.Claims while computing
@@ -319,7 +323,7 @@ def sweep(
     force: bool = False,
     timeseries: bool = False,
     scheduler: str | None = None,
-    progress: Callable[[int, int, dict[str, Any] | None], None] | None = None,
+    progress: Progress | None = None,
     notify: Callable[[str], None] | None = None,
     only: dict[str, list[Any]] | None = None,
     responses: bool = True,

@@ -111,29 +111,21 @@ def friction_force(p, t: float, v: float, u: float, zb: float):
     force u and LuGre bristle state zb: returns (F [N], dz_d/dt [m/s]); dz_d/dt is 0 for
     the static models. ``p`` is the kernel's parameter tuple (fcomp.sim.packing)."""
     code = p.friction_model
+    if code == NONE:
+        return 0.0, 0.0
+    Fc = coulomb_level(t, p.friction_Fc, p.friction_fc_ramp, p.friction_fc_step,
+                       p.friction_fc_step_time)
     if code == LUGRE:
-        Fc = coulomb_level(t, p.friction_Fc, p.friction_fc_ramp, p.friction_fc_step,
-                           p.friction_fc_step_time)
         dzb = lugre_zdot(v, zb, Fc, p.friction_Fs, p.friction_v_s, p.friction_sigma0)
         return lugre_force(v, zb, dzb, p.friction_sigma0, p.friction_sigma1, p.friction_Fv), dzb
     if code == COULOMB:
-        Fc = coulomb_level(t, p.friction_Fc, p.friction_fc_ramp, p.friction_fc_step,
-                           p.friction_fc_step_time)
         return Fc * sgn(v), 0.0
     if code == DAHL:
-        Fc = coulomb_level(t, p.friction_Fc, p.friction_fc_ramp, p.friction_fc_step,
-                           p.friction_fc_step_time)
         return p.friction_sigma0 * zb, dahl_zdot(v, zb, Fc, p.friction_sigma0)
     if code == COULOMB_VISCOUS:
-        Fc = coulomb_level(t, p.friction_Fc, p.friction_fc_ramp, p.friction_fc_step,
-                           p.friction_fc_step_time)
         return Fc * sgn(v) + p.friction_Fv * v, 0.0
     if code == STICK_SLIP:
-        Fc = coulomb_level(t, p.friction_Fc, p.friction_fc_ramp, p.friction_fc_step,
-                           p.friction_fc_step_time)
         return karnopp_force(v, u, Fc, p.friction_Fs, p.friction_stick_band), 0.0
-    if code == NONE:
-        return 0.0, 0.0
     return math.nan, 0.0  # a code without its branch here: the run diverges at once
 
 
