@@ -313,7 +313,11 @@ def test_a_damaged_numba_cache_is_compiled_again_once(tmp_path, suffix):
     the next run loads the repaired cache in silence (before: an UnpicklingError traceback
     in every command until someone deleted the files)."""
     root = _package_copy(tmp_path)
-    (damaged,) = (root / "fcomp" / "sim" / "__pycache__").glob(f"kernel.simulate_kernel-*.py*.{suffix}")
+    from fcomp.sim.kernel import simulate_kernel
+
+    line = simulate_kernel.py_func.__code__.co_firstlineno  # numba names its files by it
+    (damaged,) = (root / "fcomp" / "sim" / "__pycache__").glob(
+        f"kernel.simulate_kernel-{line}.py*.{suffix}")
     data = damaged.read_bytes()
     damaged.write_bytes(data[: len(data) // 2])
     first = _run_from(root)

@@ -50,6 +50,19 @@ rk4), and a pair of roots of one event function inside one step. LuGre's bristle
 advanced by its exact exponential solution over each stage (as "rk4_lugre_exp"), so the
 stiffness of sigma0 = 1e5 sets no limit on the step; sgn(v) in it is a mode like the others.
 The log stays on its grid; the kernel also returns the number of switching instants.
+
+The kernel's pieces, compiled functions of their own (LLVM inlines them into the kernel):
+:func:`start` (the modes at
+t = 0), :func:`advance` (the segments of one grid step), :func:`trial` (one segment, ended
+at its earliest switching instant, which :func:`locate` finds), :func:`reach` (breakpoints
+and input edges), :func:`switch` (the new modes), :func:`held_inputs`, and
+:func:`rk4_segment` and :func:`evaluate` over :func:`rhs_modes` and :func:`measure_at`. They
+pass the kernel's state as tuples of scalars (see below) and its two work arrays, the
+delay line and the breakpoint queue, as addresses (fcomp.sim.jit.view), so that no call
+updates a reference count; the kernel itself allocates the arrays, and makes room in them
+(:func:`make_room`) when :func:`advance` says it needs some. The controller, the sensors,
+the state tuples, the log and the divergence check are fcomp.sim.loop's, shared with
+fcomp.sim.kernel; the laws are the blocks' (fcomp.sim.blocks).
 """
 
 from __future__ import annotations
@@ -58,20 +71,23 @@ import math
 
 import numpy as np
 
-from fcomp.sim.blocks.delay import history_locate, history_value
-from fcomp.model.registry import DELAY_INTERP
+from fcomp.model.registry import DELAY_INTERP, STATUS
+from fcomp.sim.blocks.delay import (H_LEFT, H_MODE, H_RIGHT, H_TIME, H_VALUE, NHISTORY,
+                                    history_at, history_locate, history_value)
 from fcomp.sim.blocks.friction import (bristle_exact, can_stick, has_bristle, held_level,
                                        mode_friction, static_level)
 from fcomp.sim.blocks.observer import (DEADBAND, SGN, TANH, compensation_estimate,
-                                       compensation_sign, g_prime, g_value)
+                                       compensation_sign, g_prime, g_value, observer_rate,
+                                       raw_estimate)
 from fcomp.sim.blocks.predictor import (EXACT, NONE as NONE_PREDICTOR, predict_velocity,
                                         predictor_rate)
 from fcomp.sim.blocks.reference import next_edge
-from fcomp.sim.jit import njit
-from fcomp.sim.kernel import (B_V, B_VMV, B_X, B_XM2, DIVERGED, INTERRUPTED, OK, STOP_MASK,
-                              controller, observed, rk4_update, stage, state_of, with_bristle)
-from fcomp.sim.packing import NSTATE, V, VMV, W0, W1, W2, W3, WH, X, XM2, ZB, ZO
-from fcomp.model.registry import STATUS
+from fcomp.sim.jit import address, njit, view
+from fcomp.sim.kernel import B_V, B_VMV, B_X, B_XM2
+from fcomp.sim.loop import (DIVERGED, INTERRUPTED, OK, STOP_MASK, at_rest, controller,
+                            diverged, log_row, observed, rk4_update, sign, stage, state_of,
+                            with_bristle, with_observer)
+from fcomp.sim.packing import V, VMV, W0, W1, W2, W3, WH, X, XM2, ZB, ZO
 
 FREE, LOWER, UPPER = 0, 1, 2  # projection modes
 HERMITE = DELAY_INTERP["hermite"]
@@ -79,6 +95,20 @@ A_TOL = 1e-13  # [m/s^2, relative]: how far beyond a bound of the projection a_h
 MAX_LEVEL = 2  # breakpoints are propagated through this many delays
 MAX_EVENTS_PER_STEP = 64  # more switches than this in one grid step: stop (chatter, Zeno)
 ZENO = STATUS["chattering"]
+ROOM = -1  # advance()'s answer when the delay line or the breakpoint queue is full
+QUEUE_TIME, QUEUE_LEVEL = 0, 1  # the breakpoint queue's columns
+
+# The kernel's state between its pieces, as tuples of scalars (no array: the pieces get the
+# kernel's two work arrays as addresses, fcomp.sim.jit.view):
+#   point  (t, y, k1, sig, ev, meas, Fc): the time, the state, its slope from the right, the
+#          log's signals (r, r_f, u, F, v_hat, a_hat), the event functions (e_d, e_s, e_q),
+#          the measurements (x_o, v_o, dv_o/dt) and the Coulomb level held there
+#   modes  (d, s, q, t_held): the three modes and the instant the segment's discontinuous
+#          inputs are read at
+#   line   (first, last, cap, c_true, c_model): the delay line's samples first..last in a
+#          ring of capacity cap, and its two search cursors (true and assumed delay)
+#   queue  (head, n, cap): the breakpoints, sorted, in rows head..head + n - 1
+#   inputs (t_edge, t_fc): the next edge of the reference and the jump of Fc
 
 
 @njit(inline=True)
@@ -96,8 +126,37 @@ def sign_follows_mass(p):
 
 
 @njit(inline=True)
+def event_q(p, q, a_raw, z_rate, gp_rate):
+    """The projection's event function in mode q (see the module's docstring); gp_rate()
+    is g'(v_hat) dv_hat/dt, wanted on a bound of the projection only."""
+    if p.comp_clip:  # the compensation's estimate: a_hat, or clipped while a_hat is beyond
+        if q == FREE:
+            return min(a_raw, p.observer_a_max - a_raw) + A_TOL * (1.0 + p.observer_a_max)
+        if q == LOWER:
+            return -a_raw
+        return a_raw - p.observer_a_max
+    if not p.projection:
+        return 1.0
+    if q == FREE:  # (a bound counts as reached a few ulps beyond it, so that the z set on a
+        # bound at a release does not read as already beyond it)
+        return min(a_raw, p.observer_a_max - a_raw) + A_TOL * (1.0 + p.observer_a_max)
+    rate = z_rate - gp_rate  # d a_hat/dt of the free law: dz/dt - g'(v_hat) dv_hat/dt
+    return -rate if q == LOWER else rate
+
+
+@njit(inline=True)
+def event_s(p, s, v_hat):
+    """The compensation sign's event function in mode s."""
+    if p.observer_sign == TANH or sign_follows_mass(p):
+        return 1.0  # no mode; or s follows d, or d of T_d ago (switch, held_inputs)
+    # s = +-1 while s v_hat > band, s = 0 while |v_hat| <= band (0 for sgn)
+    band = p.observer_sign_eps if p.observer_sign == DEADBAND else 0.0
+    return s * v_hat - band if s != 0.0 else band - abs(v_hat)
+
+
+@njit(inline=True)
 def rhs_modes(t, t_held, y, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc, d, s, q):
-    """dy/dt of the loop in the modes (d, s, q), with the same blocks as fcomp.sim.kernel.rhs;
+    """dy/dt of the loop in the modes (d, s, q), from the blocks fcomp.sim.kernel.rhs uses;
     t_held is the instant at which the segment's discontinuous inputs (step-like references,
     the jump of Fc) are read. Returns (dy, (r, r_f, u, F, v_hat, a_hat), (e_d, e_s, e_q)),
     the last the event functions of the three modes."""
@@ -106,7 +165,7 @@ def rhs_modes(t, t_held, y, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc, d, s, q):
     u_c = M * u0
     v = y[V]
     v_hat, d1, d2, d3, d4, dj = predict_velocity(p, v, v_o, y[W0], y[W1], y[W2], y[W3], y[WH])
-    a_raw = y[ZO] - g_value(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
+    a_raw = raw_estimate(p, y[ZO], v_hat)  # eq. (33)
     if q == FREE:
         a_bound = a_raw
     elif q == LOWER:
@@ -125,76 +184,69 @@ def rhs_modes(t, t_held, y, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc, d, s, q):
     dv = 0.0 if stuck else (u - F) / M
     if p.delay_steps == 0.0:  # undelayed, v_o is v: its rate is the mass's own
         dv_o = dv
-    gp = g_prime(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
-    z_rate = gp * (u / M - a_hat * s) * p.observer_gamma  # eq. (32)
-    # event functions: each mode holds while its function is >= 0
-    if stuck:
+    z_rate = observer_rate(p, v_hat, u, a_hat, s)  # eq. (32)
+    if stuck:  # event functions: each mode holds while its function is >= 0
         e_d = static_level(p, Fc) - abs(u)
-    elif d != 0.0:
-        e_d = d * v
     else:
-        e_d = -abs(v)
-    if p.observer_sign == TANH or sign_follows_mass(p):
-        e_s = 1.0  # no mode; or s follows d, or d of T_d ago (simulate_events_kernel)
-    else:  # s = +-1 while s v_hat > band, s = 0 while |v_hat| <= band (0 for sgn)
-        band = p.observer_sign_eps if p.observer_sign == DEADBAND else 0.0
-        e_s = s * v_hat - band if s != 0.0 else band - abs(v_hat)
-    if p.comp_clip:  # the compensation's estimate: a_hat, or clipped while a_hat is beyond
-        if q == FREE:
-            e_q = min(a_raw, p.observer_a_max - a_raw) + A_TOL * (1.0 + p.observer_a_max)
-        elif q == LOWER:
-            e_q = -a_raw
-        else:
-            e_q = a_raw - p.observer_a_max
-    elif not p.projection:
-        e_q = 1.0
-    elif q == FREE:  # (a bound counts as reached a few ulps beyond it, so that the z set
-        # on a bound at a release does not read as already beyond it)
-        e_q = min(a_raw, p.observer_a_max - a_raw) + A_TOL * (1.0 + p.observer_a_max)
-    else:  # d a_hat/dt of the free law: dz/dt - g'(v_hat) dv_hat/dt
-        rate = z_rate - gp * predictor_rate(p, dv, dv_o, d1, d2, d3, d4, dj)
-        e_q = -rate if q == LOWER else rate
+        e_d = d * v if d != 0.0 else -abs(v)
+    gp_rate = 0.0
+    if q != FREE and p.projection and not p.comp_clip:
+        gp_rate = (g_prime(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
+                   * predictor_rate(p, dv, dv_o, d1, d2, d3, d4, dj))
+    e_q = event_q(p, q, a_raw, z_rate, gp_rate)
     dz = z_rate if (q == FREE or p.comp_clip) else 0.0  # projected: z slaved on a bound
     dy = (dx, dv, dzb, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], dz, d1, d2, d3, d4, dj)
-    return dy, (r, r_f, u, F, v_hat, a_hat), (e_d, e_s, e_q)
+    return dy, (r, r_f, u, F, v_hat, a_hat), (e_d, event_s(p, s, v_hat), e_q)
 
 
 @njit
-def measure_at(t, y, p, ht, hv, hdr, hdl, first, last, cap, cur, init, nx, nv):
+def measure_at(t, y, p, hh, line, init, nx, nv):
     """Delayed signals at time t from the delay line (eq. 18): (x_o, v_o, v_m and x_m2
     through the assumed delay, dv_o/dt; 0 without a delay, where rhs_modes takes the
-    mass's own rate); cur holds the two search cursors (true and assumed
-    delay) and is moved in place. Before t = T_d the line holds its initial values."""
-    interp = HERMITE  # the method's own dense output, whatever measurement.interp says
+    mass's own rate), and the line with its cursors moved. Before t = T_d the line holds
+    its initial values ``init``. When the two delays are equal, one search serves both.
+    The line is read by cubic Hermite interpolation, the method's own dense output,
+    whatever measurement.interp says."""
+    first, last, cap, c_true, c_model = line
+    h = view(hh, cap, NHISTORY)
     dv_o = 0.0
+    at = (0, 0, 0.0, 0.0, True)
+    x_o = y[X]
+    v_o = y[V]
     if p.delay_steps > 0.0:
-        qt = t - p.measurement_delay
-        if qt <= 0.0:
+        q = t - p.measurement_delay
+        if q <= 0.0:
             x_o = init[B_X]
             v_o = init[B_V]
         else:
-            j = history_locate(ht, first, last, cap, cur[0], qt)
-            cur[0] = j
-            x_o = history_value(ht, hv, hdr, hdl, last, cap, j, qt, B_X, interp)[0]
-            v_o, dv_o = history_value(ht, hv, hdr, hdl, last, cap, j, qt, B_V, interp)
-    else:
-        x_o = y[X]
-        v_o = y[V]
+            c_true = history_locate(h, first, last, cap, c_true, q)
+            at = history_at(h, last, cap, c_true, q)
+            x_o = history_value(h, at, B_X, HERMITE)[0]
+            v_o, dv_o = history_value(h, at, B_V, HERMITE)
+    vmd = y[VMV]
+    xmd = y[XM2]
     if p.assumed_delay_steps > 0.0:
-        qm = t - p.assumed_delay
-        if qm <= 0.0:
+        q = t - p.assumed_delay
+        if q <= 0.0:
             vmd = init[B_VMV]
             xmd = init[B_XM2]
         else:
-            j = history_locate(ht, first, last, cap, cur[1], qm)
-            cur[1] = j
-            vmd = history_value(ht, hv, hdr, hdl, last, cap, j, qm, B_VMV, interp)[0]
-            xmd = history_value(ht, hv, hdr, hdl, last, cap, j, qm, B_XM2, interp)[0]
-    else:
-        vmd = y[VMV]
-        xmd = y[XM2]
+            if p.assumed_delay != p.measurement_delay or p.delay_steps == 0.0:
+                c_model = history_locate(h, first, last, cap, c_model, q)
+                at = history_at(h, last, cap, c_model, q)
+            vmd = history_value(h, at, B_VMV, HERMITE)[0]
+            xmd = history_value(h, at, B_XM2, HERMITE)[0]
     x_o, v_o = observed(p, x_o + nx, v_o + nv)
-    return x_o, v_o, vmd, xmd, dv_o
+    return (x_o, v_o, vmd, xmd, dv_o), (first, last, cap, c_true, c_model)
+
+
+@njit
+def evaluate(t, t_held, y, p, hh, line, init, nx, nv, Fc, d, s, q):
+    """rhs_modes at (t, y) with the delayed signals read from the delay line. Returns the
+    point (t, y, dy, sig, ev, (x_o, v_o, dv_o/dt), Fc) and the line."""
+    m, line = measure_at(t, y, p, hh, line, init, nx, nv)
+    dy, sig, ev = rhs_modes(t, t_held, y, p, m[0], m[1], m[2], m[3], m[4], y[ZB], Fc, d, s, q)
+    return (t, y, dy, sig, ev, (m[0], m[1], m[4]), Fc), line
 
 
 @njit
@@ -227,155 +279,393 @@ def hermite_state(ya, fa, yb, fb, w, hseg):
 
 
 @njit
-def rk4_segment(t, hseg, t_held, y, k1, p, ht, hv, hdr, hdl, first, last, cap, cur, init,
-                nx, nv, Fc_a, Fc_b, d, s, q):
-    """One RK4 step of length hseg from (t, y) with slope k1, in fixed modes. LuGre's
-    bristle state is advanced by its exact solution at each stage's mean velocity, as in
-    fcomp.sim.kernel for "rk4_lugre_exp". Returns the state at t + hseg."""
+def rk4_segment(pt, t_b, modes, p, hh, line, init, nx, nv):
+    """One RK4 step from the point pt to t_b in the modes ``modes``: the point at t_b
+    (evaluated in the same modes, its slope the one from the left) and the line. The
+    bristle state is advanced by its exact solution at each stage's mean velocity, as
+    fcomp.sim.kernel does for "rk4_lugre_exp"."""
+    t, y, k1, Fc_a = pt[0], pt[1], pt[2], pt[6]
+    d, s, q, t_held = modes
+    hseg = t_b - t
     half = 0.5 * hseg
+    Fc_b = held_level(p, t_b, t_held)
     bristle = has_bristle(p.friction_model)
     Fc_m = 0.5 * (Fc_a + Fc_b)
     yt = stage(y, half, k1)
     zb = bristle_exact(p, y[ZB], k1[X], half, Fc_a) if bristle else yt[ZB]
-    x_o, v_o, vmd, xmd, dv_o = measure_at(t + half, yt, p, ht, hv, hdr, hdl, first, last, cap,
-                                          cur, init, nx, nv)
-    k2 = rhs_modes(t + half, t_held, yt, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc_m, d, s, q)[0]
+    m, line = measure_at(t + half, yt, p, hh, line, init, nx, nv)
+    k2 = rhs_modes(t + half, t_held, yt, p, m[0], m[1], m[2], m[3], m[4], zb, Fc_m, d, s, q)[0]
     yt = stage(y, half, k2)
     zb = bristle_exact(p, y[ZB], k2[X], half, Fc_a) if bristle else yt[ZB]
-    k3 = rhs_modes(t + half, t_held, yt, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc_m, d, s, q)[0]
+    k3 = rhs_modes(t + half, t_held, yt, p, m[0], m[1], m[2], m[3], m[4], zb, Fc_m, d, s, q)[0]
     yt = stage(y, hseg, k3)
     zb = bristle_exact(p, y[ZB], k3[X], hseg, Fc_a) if bristle else yt[ZB]
-    x_o, v_o, vmd, xmd, dv_o = measure_at(t + hseg, yt, p, ht, hv, hdr, hdl, first, last, cap,
-                                          cur, init, nx, nv)
-    k4 = rhs_modes(t + hseg, t_held, yt, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc_b, d, s, q)[0]
+    m, line = measure_at(t + hseg, yt, p, hh, line, init, nx, nv)
+    k4 = rhs_modes(t + hseg, t_held, yt, p, m[0], m[1], m[2], m[3], m[4], zb, Fc_b, d, s,
+                   q)[0]
     y1 = rk4_update(y, hseg / 6.0, k1, k2, k3, k4)
     if bristle:
         y1 = with_bristle(y1, bristle_exact(p, y[ZB], (y1[X] - y[X]) / hseg, hseg, Fc_a))
-    return y1
+    return evaluate(t_b, t_held, y1, p, hh, line, init, nx, nv, Fc_b, d, s, q)
 
 
 @njit
-def evaluate(t, t_held, y, p, ht, hv, hdr, hdl, first, last, cap, cur, init, nx, nv, Fc,
-             d, s, q):
-    """rhs_modes at (t, y) with the delayed signals read from the delay line; returns its
-    three results and (x_o, v_o, dv_o/dt)."""
-    x_o, v_o, vmd, xmd, dv_o = measure_at(t, y, p, ht, hv, hdr, hdl, first, last, cap, cur,
-                                          init, nx, nv)
-    dy, sig, ev = rhs_modes(t, t_held, y, p, x_o, v_o, vmd, xmd, dv_o, y[ZB], Fc, d, s, q)
-    return dy, sig, ev, (x_o, v_o, dv_o)
-
-
-@njit
-def _insert(bt, bl, head, n, t_new, level, tol):
-    """Insert breakpoint (t_new, level) into the sorted queue bt/bl[head:head + n] (grown
-    when full; a time within tol of a queued one is merged). Returns (bt, bl, head, n)."""
-    for k in range(head, head + n):
-        if abs(bt[k] - t_new) <= tol:
-            bl[k] = min(bl[k], level)
-            return bt, bl, head, n
-    if head + n == bt.shape[0]:
-        if head > 0:  # compact
-            bt[:n] = bt[head:head + n].copy()
-            bl[:n] = bl[head:head + n].copy()
-            head = 0
+def locate(e, pa, pb, v_rest, modes, p, hh, line, init, nx, nv, tol_t):
+    """The root of event function e between the points pa and pb (>= 0 at pa, < 0 at pb),
+    on the step's dense output, to tol_t: bracketing regula falsi with the Illinois
+    halving. Returns the root's upper bracket (where e is negative) and the line."""
+    d, s, q, t_held = modes
+    t, y, k1 = pa[0], pa[1], pa[2]
+    lo, hi = t, pb[0]
+    g_lo = pa[4][e] - (v_rest if e == 0 else 0.0)
+    g_hi = pb[4][e] - (v_rest if e == 0 else 0.0)
+    hseg = hi - lo
+    side = 0
+    for _ in range(200):
+        if hi - lo <= tol_t:
+            break
+        tm = hi - g_hi * (hi - lo) / (g_hi - g_lo)
+        if g_lo == 0.0 or not (lo < tm < hi):
+            tm = 0.5 * (lo + hi)
+        ym = hermite_state(y, k1, pb[1], pb[2], (tm - t) / hseg, hseg)
+        pm, line = evaluate(tm, t_held, ym, p, hh, line, init, nx, nv,
+                            held_level(p, tm, t_held), d, s, q)
+        gm = pm[4][e]
+        if e == 0:
+            gm -= v_rest
+        if gm >= 0.0:
+            lo, g_lo = tm, gm
+            if side == 1:
+                g_hi *= 0.5
+            side = 1
         else:
-            nbt = np.full(2 * bt.shape[0], np.inf)
-            nbl = np.zeros(2 * bt.shape[0], dtype=np.int64)
-            nbt[:n] = bt[:n]
-            nbl[:n] = bl[:n]
-            bt, bl = nbt, nbl
-    k = head + n
-    while k > head and bt[k - 1] > t_new:
-        bt[k] = bt[k - 1]
-        bl[k] = bl[k - 1]
-        k -= 1
-    bt[k] = t_new
-    bl[k] = level
-    return bt, bl, head, n + 1
+            hi, g_hi = tm, gm
+            if side == -1:
+                g_lo *= 0.5
+            side = -1
+    return hi, line
 
 
 @njit
-def _grow(ht, hv, hdr, hdl, hm, first, last, cap):
-    """The delay line's ring with twice the capacity, samples first..last kept."""
-    ncap = 2 * cap
-    nht = np.empty(ncap)
-    nhv = np.empty((ncap, hv.shape[1]))
-    nhr = np.empty((ncap, hv.shape[1]))
-    nhl = np.empty((ncap, hv.shape[1]))
-    nhm = np.empty(ncap)
-    for k in range(first, last + 1):
-        nht[k % ncap] = ht[k % cap]
-        nhv[k % ncap] = hv[k % cap]
-        nhr[k % ncap] = hdr[k % cap]
-        nhl[k % ncap] = hdl[k % cap]
-        nhm[k % ncap] = hm[k % cap]
-    return nht, nhv, nhr, nhl, nhm, ncap
+def trial(pt, t_b, modes, p, hh, line, init, nx, nv, tol_t):
+    """The next segment from the point pt towards t_b in pt's modes: one RK4 step, ended at
+    the earliest switching instant inside it if an event function goes negative. Returns
+    (the segment's end point, the event that ends it or -1, the signs of v and v_hat at the
+    end of the trial step, the line)."""
+    d = modes[0]
+    pb, line = rk4_segment(pt, t_b, modes, p, hh, line, init, nx, nv)
+    # the signs at the end of the trial step: where a signal leaves 0 inside it, its value
+    # at the located instant may still read 0, its sign at the end does not
+    hints = (sign(pb[1][V]), sign(pb[3][4]))
+    # the stiction reading (friction.rest_velocity, off by default): a sliding mass that has
+    # been faster than it stops when it falls below it; off, a mass rests only where v
+    # reaches 0, and a creep that decays towards 0 is a creep
+    v_rest = p.friction_rest_velocity if (
+        can_stick(p.friction_model) and d * pt[1][V] > p.friction_rest_velocity) else 0.0
+    ea = (pt[4][0] - v_rest, pt[4][1], pt[4][2])
+    eb = (pb[4][0] - v_rest, pb[4][1], pb[4][2])
+    for e in range(3):
+        if eb[e] < 0.0 and ea[e] < 0.0:
+            # negative at both ends: a mode left inconsistent by a simultaneous switch (two
+            # functions crossing zero together): switch it here
+            return pt, e, hints, line
+    hit = -1
+    t_star = t_b
+    for e in range(3):  # the earliest root among the event functions that went negative
+        if not eb[e] < 0.0 <= ea[e]:
+            continue
+        hi, line = locate(e, pt, pb, v_rest, modes, p, hh, line, init, nx, nv, tol_t)
+        if hi < t_star or hit < 0:
+            t_star = min(t_star, hi)
+            hit = e
+    if hit >= 0 and t_star < t_b:  # step again, from the start to the switching instant
+        pb, line = rk4_segment(pt, t_star, modes, p, hh, line, init, nx, nv)
+    return pb, hit, hints, line
 
 
 @njit(inline=True)
-def _store(ht, hv, hdr, hdl, hm, k, cap, t, y, f, d):
-    """Sample k of the delay line: time, the delayed signals of y, f as both slopes, and
-    the direction mode d of the mass from this instant on."""
-    j = k % cap
-    ht[j] = t
-    hm[j] = d
-    hv[j, B_X] = y[X]
-    hv[j, B_V] = y[V]
-    hv[j, B_VMV] = y[VMV]
-    hv[j, B_XM2] = y[XM2]
-    for col, comp in ((B_X, X), (B_V, V), (B_VMV, VMV), (B_XM2, XM2)):
-        hdl[j, col] = f[comp]
-        hdr[j, col] = f[comp]
+def next_stop(t_end, b, queue, inputs):
+    """Where the segment from the current time ends: the grid instant, the next breakpoint,
+    the next edge of the reference or the jump of Fc, whichever comes first."""
+    head, n = queue[0], queue[1]
+    return min(t_end, b[head, QUEUE_TIME] if n > 0 else math.inf, inputs[0], inputs[1])
 
 
 @njit(inline=True)
-def _set_right(hdr, k, cap, f):
-    """The slopes from the right of sample k (after a switch at its instant)."""
-    j = k % cap
-    hdr[j, B_X] = f[X]
-    hdr[j, B_V] = f[V]
-    hdr[j, B_VMV] = f[VMV]
-    hdr[j, B_XM2] = f[XM2]
+def insert(b, queue, t_new, level, tol):
+    """Breakpoint (t_new, level) into the sorted queue (a time within tol of a queued one is
+    merged, at the lower level). The queue has room (advance's ROOM). Returns the queue."""
+    head, n, cap = queue
+    for k in range(head, head + n):
+        if abs(b[k, QUEUE_TIME] - t_new) <= tol:
+            b[k, QUEUE_LEVEL] = min(b[k, QUEUE_LEVEL], level)
+            return queue
+    k = head + n
+    while k > head and b[k - 1, QUEUE_TIME] > t_new:
+        b[k, QUEUE_TIME] = b[k - 1, QUEUE_TIME]
+        b[k, QUEUE_LEVEL] = b[k - 1, QUEUE_LEVEL]
+        k -= 1
+    b[k, QUEUE_TIME] = t_new
+    b[k, QUEUE_LEVEL] = level
+    return head, n + 1, cap
+
+
+@njit
+def reach(p, bh, queue, inputs, t, hit, tol_t):
+    """The breakpoints and input edges reached at t, and the breakpoints they and a switch
+    (hit >= 0) propagate through each delay, MAX_LEVEL deep. Returns (whether anything was
+    reached, the queue, the inputs)."""
+    b = view(bh, queue[2], 2)
+    head, n, cap = queue
+    t_edge, t_fc = inputs
+    reached = hit >= 0
+    level = 0 if hit >= 0 else MAX_LEVEL
+    while n > 0 and b[head, QUEUE_TIME] <= t + tol_t:
+        level = min(level, int(b[head, QUEUE_LEVEL]))
+        head += 1
+        n -= 1
+        reached = True
+    if t_edge <= t + tol_t:
+        t_edge = next_edge(p, t + tol_t)
+        level = 0
+        reached = True
+    if t_fc <= t + tol_t:
+        t_fc = math.inf
+        level = 0
+        reached = True
+    queue = (head, n, cap)
+    if reached and level < MAX_LEVEL:
+        for D in delays_of(p):
+            if D > 0.0:
+                queue = insert(b, queue, t + D, level + 1, tol_t)
+    return reached, queue, (t_edge, t_fc)
 
 
 @njit(inline=True)
-def delayed_direction(ht, hm, first, last, cap, j, q, v0):
-    """The direction mode of the mass at time q (its initial direction before t = 0),
-    searched from the cursor j."""
-    if q < 0.0:
-        return 1.0 if v0 > 0.0 else (-1.0 if v0 < 0.0 else 0.0)
-    return hm[history_locate(ht, first, last, cap, j, q) % cap]
+def delays_of(p):
+    """(T_d, assumed delay), each 0 when the loop has none."""
+    return (p.measurement_delay if p.delay_steps > 0.0 else 0.0,
+            p.assumed_delay if p.assumed_delay_steps > 0.0 else 0.0)
 
 
 @njit(inline=True)
-def _sign(x):
-    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
-
-
-@njit(inline=True)
-def _with_z(y, z):
-    return (y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], z, y[12],
-            y[13], y[14], y[15], y[16])
-
-
-@njit(inline=True)
-def _at_rest(y):
-    return (y[0], 0.0, y[2], y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], y[11], y[12],
-            y[13], y[14], y[15], y[16])
-
-
-@njit(inline=True)
-def _bound_z(p, q, v_hat):
+def bound_z(p, q, v_hat):
     """z that puts a_hat = z - g(v_hat) on the bound of projection mode q."""
     bound = 0.0 if q == LOWER else p.observer_a_max
     return bound + g_value(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
 
 
+@njit
+def switch(p, hit, pt, modes, hints):
+    """The modes after event ``hit`` at the point pt (and the state: a mass that stops gets
+    v = 0 exactly, an estimate that reaches a bound z = bound + g(v_hat)). Returns
+    (y, d, s, q)."""
+    d, s, q, _ = modes
+    y, sig, Fc = pt[1], pt[3], pt[6]
+    exact = sign_follows_mass(p) and p.predictor_name == EXACT
+    if hit == 0:  # the plant's mode
+        u_now = sig[2]
+        if can_stick(p.friction_model) and d != 0.0:  # the mass stops: v = 0 exactly
+            y = at_rest(y)
+            u_test = u_now
+            if exact and p.observer_compensation:  # at rest, s = sgn(0) = 0: the
+                # compensation as u holds it (clipped with observer.bound_on =
+                # "compensation")
+                u_test = u_now - p.plant_M * compensation_estimate(p, sig[5]) * s
+            d = 0.0 if abs(u_test) <= static_level(p, Fc) else sign(u_test)
+        elif can_stick(p.friction_model):  # break-away, the way the applied force pushes
+            d = sign(u_now)
+        elif d != 0.0:  # v changes sign
+            d = -d
+        else:  # v leaves 0
+            d = hints[0]
+        if exact:
+            s = d
+    elif hit == 1:  # the compensation's sign: v_hat crosses 0 (sgn) or enters the dead
+        # band (s -> 0); or leaves 0, the band, the way it goes
+        s = hints[1] if s == 0.0 else (0.0 if p.observer_sign == DEADBAND else -s)
+    elif q == FREE:  # the estimate reaches a bound
+        q = LOWER if sig[5] < 0.5 * p.observer_a_max else UPPER
+        if p.projection:
+            y = with_observer(y, bound_z(p, q, sig[4]))
+    else:  # ... or leaves it
+        q = FREE
+    return y, d, s, q
+
+
 @njit(inline=True)
-def _next_stop(t_end, bt, bhead, bn, t_edge, t_fc):
-    """Where the segment from the current time ends: the grid instant, the next breakpoint,
-    the next edge of the reference or the jump of Fc, whichever comes first."""
-    return min(t_end, bt[bhead] if bn > 0 else math.inf, t_edge, t_fc)
+def store(h, k, cap, pt, d):
+    """Sample k of the delay line from the point pt: its time, the delayed signals of its
+    state, its slope as both slopes, and the direction mode d of the mass from it on."""
+    j = k & (cap - 1)
+    t, y, f = pt[0], pt[1], pt[2]
+    h[j, H_TIME] = t
+    h[j, H_MODE] = d
+    for col, comp in ((B_X, X), (B_V, V), (B_VMV, VMV), (B_XM2, XM2)):
+        h[j, H_VALUE + col] = y[comp]
+        h[j, H_LEFT + col] = f[comp]
+        h[j, H_RIGHT + col] = f[comp]
+
+
+@njit(inline=True)
+def set_right(h, k, cap, f):
+    """The slopes from the right of sample k (after a switch at its instant)."""
+    j = k & (cap - 1)
+    for col, comp in ((B_X, X), (B_V, V), (B_VMV, VMV), (B_XM2, XM2)):
+        h[j, H_RIGHT + col] = f[comp]
+
+
+@njit(inline=True)
+def delayed_direction(h, line, q, v0):
+    """The direction mode of the mass at time q (its initial direction before t = 0),
+    searched from the line's cursor of the true delay."""
+    if q < 0.0:
+        return sign(v0)
+    first, last, cap, c_true = line[0], line[1], line[2], line[3]
+    return h[history_locate(h, first, last, cap, c_true, q) & (cap - 1), H_MODE]
+
+
+@njit(inline=True)
+def with_state(pt, y):
+    """The point pt with its state replaced by y (its slope and signals kept)."""
+    return (pt[0], y, pt[2], pt[3], pt[4], pt[5], pt[6])
+
+
+@njit(inline=True)
+def time_tolerance(p):
+    """The time resolution of the event search: a few ulps of the horizon."""
+    return 4e-15 * max(1.0, p.n_steps * p.solver_step)
+
+
+@njit(inline=True)
+def has_room(line, queue):
+    """Whether the delay line can take one more sample and the queue two more breakpoints
+    (what one accepted segment may add)."""
+    return line[1] - line[0] + 1 < line[2] and queue[0] + queue[1] + 2 <= queue[2]
+
+
+@njit
+def held_inputs(t, t_end, modes, pt, p, hh, bh, line, queue, inputs, init, nx, nv):
+    """After a breakpoint, an edge or a switch at t: the next segment's held inputs (read
+    at its middle), the mode d from the newest sample on, s of the delayed sign, and the
+    point evaluated again there (its slopes from the right). Returns (pt, modes, line)."""
+    d, s, q, _ = modes
+    h = view(hh, line[2], NHISTORY)
+    b = view(bh, queue[2], 2)
+    t_next = next_stop(t_end, b, queue, inputs)
+    t_held = 0.5 * (t + t_next) if t_next > t else t
+    Fc = held_level(p, t, t_held)
+    h[line[1] & (line[2] - 1), H_MODE] = d  # the mode from here on, after the switch
+    if sign_follows_mass(p) and p.predictor_name != EXACT:  # s = sgn(v_o) = the
+        # direction of the mass T_d ago
+        s = delayed_direction(h, line, t_held - delays_of(p)[0], init[B_V])
+    pt, line = evaluate(t, t_held, pt[1], p, hh, line, init, nx, nv, Fc, d, s, q)
+    set_right(h, line[1], line[2], pt[2])
+    return pt, (d, s, q, t_held), line
+
+
+@njit
+def advance(t_end, pt, modes, p, hh, bh, line, queue, inputs, counts, init, nx, nv):
+    """Segments from the point pt to the grid instant t_end: each a trial step to the next
+    stop, ended at a switching instant if one comes first; its end a sample of the delay
+    line. Returns (status, pt, modes, line, queue, inputs, counts): status OK at t_end,
+    ZENO when more than MAX_EVENTS_PER_STEP switches come in one grid step, ROOM (nothing
+    done) when the kernel must make room in its arrays first; counts = (switching instants
+    so far, of them in this grid step)."""
+    tol_t = time_tolerance(p)
+    keep = p.solver_step + max(delays_of(p))  # how far back the delay line must reach
+    while pt[0] < t_end:
+        if not has_room(line, queue):
+            return ROOM, pt, modes, line, queue, inputs, counts
+        h = view(hh, line[2], NHISTORY)
+        t_b = next_stop(t_end, view(bh, queue[2], 2), queue, inputs)
+        pb, hit, hints, line = trial(pt, t_b, modes, p, hh, line, init, nx, nv, tol_t)
+        first, last, cap = line[0], line[1], line[2]
+        if pb[0] > pt[0]:  # accept the segment: its end is a sample (slopes from the left)
+            pt = pb
+            last += 1
+            store(h, last, cap, pt, modes[0])
+            while first < last and h[(first + 1) & (cap - 1), H_TIME] < pt[0] - keep:
+                first += 1
+            line = (first, last, cap, line[3], line[4])
+        if modes[2] != FREE and p.projection:  # on a bound, z is slaved: z = bound + g(v_hat)
+            pt = with_state(pt, with_observer(pt[1], bound_z(p, modes[2], pt[3][4])))
+        reached, queue, inputs = reach(p, bh, queue, inputs, pt[0], hit, tol_t)
+        if hit >= 0:  # the switch
+            counts = (counts[0] + 1, counts[1] + 1)
+            if counts[1] > MAX_EVENTS_PER_STEP:
+                return ZENO, pt, modes, line, queue, inputs, counts
+            y, d, s, q = switch(p, hit, pt, modes, hints)
+            pt = with_state(pt, y)
+            modes = (d, s, q, modes[3])
+        if reached:
+            pt, modes, line = held_inputs(pt[0], t_end, modes, pt, p, hh, bh, line, queue,
+                                          inputs, init, nx, nv)
+    return OK, pt, modes, line, queue, inputs, counts
+
+
+@njit
+def start(p, y0, hh, bh, line, queue, init, nx, nv):
+    """The point and the modes at t = 0: d from the sign of v0 (at rest: stuck if the
+    contact holds u, else moving the way u pushes), s from the compensation's own sign (for
+    the delayed sign sgn(v_o) = sgn(v0) until T_d), q on a bound when a_hat starts beyond
+    it (unless driven inward). Also the first breakpoints, t = 0 through each delay, and
+    the first sample of the delay line. Returns (pt, modes, line, queue, inputs)."""
+    tol_t = time_tolerance(p)
+    b = view(bh, queue[2], 2)
+    for D in delays_of(p):
+        if D > 0.0:
+            queue = insert(b, queue, D, 1, tol_t)
+    inputs = (next_edge(p, 0.0), p.friction_fc_step_time if (
+        p.friction_fc_step != 0.0 and p.friction_fc_step_time > 0.0) else math.inf)
+    y = state_of(y0)
+    t_held = 0.5 * next_stop(p.solver_step, b, queue, inputs)
+    Fc = held_level(p, 0.0, t_held)
+    d = sign(y[V])
+    q = np.int64(FREE)
+    pt, line = evaluate(0.0, t_held, y, p, hh, line, init, nx, nv, Fc, d, 0.0, q)
+    sig = pt[3]
+    if d == 0.0:
+        if can_stick(p.friction_model):
+            d = 0.0 if abs(sig[2]) <= static_level(p, Fc) else sign(sig[2])
+        else:
+            d = sign(pt[2][V])
+    s = d if (sign_follows_mass(p) and p.predictor_name == EXACT) else compensation_sign(
+        p, sig[4])
+    if p.projection and (sig[5] <= 0.0 or sig[5] >= p.observer_a_max):
+        q = LOWER if sig[5] <= 0.0 else UPPER
+        y = with_observer(y, bound_z(p, q, sig[4]))
+    elif p.comp_clip and (sig[5] < 0.0 or sig[5] > p.observer_a_max):
+        q = LOWER if sig[5] < 0.0 else UPPER
+    pt, line = evaluate(0.0, t_held, y, p, hh, line, init, nx, nv, Fc, d, s, q)
+    if q != FREE and pt[4][2] < 0.0:  # on the bound but driven inward: free from the start
+        q = np.int64(FREE)
+        pt, line = evaluate(0.0, t_held, y, p, hh, line, init, nx, nv, Fc, d, s, q)
+    store(view(hh, line[2], NHISTORY), line[1], line[2], pt, d)
+    return pt, (d, s, q, t_held), line, queue, inputs
+
+
+@njit
+def make_room(hist, bq, line, queue):
+    """The delay line with twice the capacity when it is full (its samples kept under
+    their indices), and the breakpoint queue moved to its start, or doubled, when it
+    cannot take two more. Returns (hist, bq, line, queue)."""
+    first, last, cap, c_true, c_model = line
+    if last - first + 1 >= cap:
+        grown = np.empty((2 * cap, NHISTORY))
+        for k in range(first, last + 1):
+            grown[k & (2 * cap - 1)] = hist[k & (cap - 1)]
+        hist = grown
+        line = (first, last, 2 * cap, c_true, c_model)
+    head, n, qcap = queue
+    if head + n + 2 > qcap:
+        if n + 2 > qcap // 2:
+            qcap *= 2
+        moved = np.full((qcap, 2), np.inf)
+        moved[:n] = bq[head:head + n]
+        bq = moved
+        queue = (0, n, qcap)
+    return hist, bq, line, queue
 
 
 @njit(nogil=True)
@@ -383,283 +673,58 @@ def simulate_events_kernel(p, y0, log, stop):
     """Integrate the loop from y0 with the event-located method; fill ``log`` like
     fcomp.sim.kernel.simulate_kernel (and stopped by ``stop`` like it). Returns (rows written,
     status, time of the failure or nan, number of switching instants located)."""
-    h = p.solver_step
-    n_steps = p.n_steps
-    bound = p.solver_bound
-    M = p.plant_M
-    Td = p.measurement_delay if p.delay_steps > 0.0 else 0.0
-    Tdm = p.assumed_delay if p.assumed_delay_steps > 0.0 else 0.0
-    delays = (Td, Tdm)
-    keep = h + max(Td, Tdm)  # how far back the delay line must reach
-    tol_t = 4e-15 * max(1.0, n_steps * h)  # time resolution: a few ulps of the horizon
-    stick_model = can_stick(p.friction_model)
-    # with the printed sgn: for the exact predictor s = d; without prediction v_hat = v_o =
-    # v(t - T_d), so s is the mass's direction mode T_d ago and switches exactly at the
-    # breakpoints t_e + T_d (sign_follows_mass)
-    follows = sign_follows_mass(p)
-    exact = follows and p.predictor_name == EXACT
-    delayed_sign = follows and not exact
-    deadband = p.observer_sign == DEADBAND
-    # the delay line, a ring of samples first..last
-    cap = 2 * p.ring_size + 64
-    ht = np.full(cap, -np.inf)
-    hv = np.zeros((cap, 4))
-    hdr = np.zeros((cap, 4))
-    hdl = np.zeros((cap, 4))
-    hm = np.zeros(cap)  # the direction mode d from each sample on
-    first = 0
-    last = 0
-    cur = np.zeros(2, dtype=np.int64)
-    init = np.array([y0[X], y0[V], y0[VMV], y0[XM2]])
-    # the breakpoint queue, sorted: t = 0 (the history before it is constant) reaches the
-    # loop again through each delay
-    bt = np.full(64, np.inf)
-    bl = np.zeros(64, dtype=np.int64)
-    bhead = 0
-    bn = 0
-    for D in delays:
-        if D > 0.0:
-            bt, bl, bhead, bn = _insert(bt, bl, bhead, bn, D, 1, tol_t)
-    t_edge = next_edge(p, 0.0)
-    t_fc = p.friction_fc_step_time if (p.friction_fc_step != 0.0
-                                       and p.friction_fc_step_time > 0.0) else math.inf
+    cap = 64  # a power of two (the ring's slots are index & (cap - 1)) above the delay's
+    while cap < 2 * p.ring_size + 64:  # samples at the grid steps alone
+        cap *= 2
+    hist = np.zeros((cap, NHISTORY))  # the delay line: one sample a row (blocks/delay.py)
+    hist[:, H_TIME] = -np.inf
+    bq = np.full((64, 2), np.inf)  # the breakpoint queue: (time, level) a row
+    init = (y0[X], y0[V], y0[VMV], y0[XM2])  # the line's values before its first sample
     noisy = p.measurement_noise_x > 0.0 or p.measurement_noise_v > 0.0
+    nx = 0.0
+    nv = 0.0
     if noisy:
         np.random.seed(p.measurement_seed)
         nx = p.measurement_noise_x * np.random.standard_normal()
         nv = p.measurement_noise_v * np.random.standard_normal()
-    else:
-        nx = 0.0
-        nv = 0.0
-    # the modes at t = 0
-    t = 0.0
-    y = state_of(y0)
-    t_held = 0.5 * _next_stop(h, bt, bhead, bn, t_edge, t_fc)
-    Fc = held_level(p, t, t_held)
-    d = _sign(y[V])
-    s = 0.0
-    q = FREE
-    k1, sig, ev, meas = evaluate(t, t_held, y, p, ht, hv, hdr, hdl, first, last, cap, cur,
-                                 init, nx, nv, Fc, d, s, q)
-    if d == 0.0:  # at rest: stuck if the contact holds u, else moving the way u pushes
-        if stick_model:
-            d = 0.0 if abs(sig[2]) <= static_level(p, Fc) else _sign(sig[2])
-        else:
-            d = _sign(k1[V])
-    # for delayed_sign: sgn(v_o) = sgn(v0) until T_d; the dead band's s from its own law;
-    # tanh: s is not a mode (rhs_modes takes the smooth sign in its place)
-    s = d if exact else compensation_sign(p, sig[4])
-    if p.projection and (sig[5] <= 0.0 or sig[5] >= p.observer_a_max):
-        q = LOWER if sig[5] <= 0.0 else UPPER
-        y = _with_z(y, _bound_z(p, q, sig[4]))
-    elif p.comp_clip and (sig[5] < 0.0 or sig[5] > p.observer_a_max):
-        q = LOWER if sig[5] < 0.0 else UPPER
-    k1, sig, ev, meas = evaluate(t, t_held, y, p, ht, hv, hdr, hdl, first, last, cap, cur,
-                                 init, nx, nv, Fc, d, s, q)
-    if q != FREE and ev[2] < 0.0:  # on the bound but driven inward: free from the start
-        q = FREE
-        k1, sig, ev, meas = evaluate(t, t_held, y, p, ht, hv, hdr, hdl, first, last, cap,
-                                     cur, init, nx, nv, Fc, d, s, q)
-    _store(ht, hv, hdr, hdl, hm, last, cap, t, y, k1, d)
+    zero = np.int64(0)  # (not the literal 0, for which numba would compile each piece again)
+    pt, modes, line, queue, inputs = start(p, y0, address(hist), address(bq),
+                                           (zero, zero, np.int64(cap), zero, zero),
+                                           (zero, zero, np.int64(bq.shape[0])), init, nx, nv)
     rows = 0
     status = OK
-    t_fail = np.nan
-    n_events = 0
+    counts = (zero, zero)
     until_log = 0
-    for i in range(n_steps + 1):
+    for i in range(p.n_steps + 1):
         if (i & STOP_MASK) == 0 and stop[0] != 0:  # the caller's stop (fcomp.sim.simulate)
             status = INTERRUPTED
-            t_fail = t
             break
         if noisy and i > 0:  # one draw per grid step, as fcomp.sim.kernel does
             nx = p.measurement_noise_x * np.random.standard_normal()
             nv = p.measurement_noise_v * np.random.standard_normal()
-            k1, sig, ev, meas = evaluate(t, t_held, y, p, ht, hv, hdr, hdl, first, last, cap,
-                                         cur, init, nx, nv, Fc, d, s, q)
+            d, s, q, t_held = modes
+            pt, line = evaluate(pt[0], t_held, pt[1], p, address(hist), line, init, nx, nv,
+                                pt[6], d, s, q)
         if until_log == 0:
             until_log = p.log_every
-            r, r_f, u, F, v_hat, a_hat = sig
-            log[rows, 0] = t
-            log[rows, 1] = r
-            log[rows, 2] = r_f
-            log[rows, 3] = y[X]
-            log[rows, 4] = meas[0]
-            log[rows, 5] = y[V]
-            log[rows, 6] = meas[1]
-            log[rows, 7] = v_hat
-            log[rows, 8] = u
-            log[rows, 9] = F
-            log[rows, 10] = a_hat
-            log[rows, 11] = held_level(p, t, t_held) / M - a_hat
-            log[rows, 12] = y[V] - v_hat
+            log_row(log, rows, pt[0], pt[1], pt[5][0], pt[5][1], pt[3],
+                    held_level(p, pt[0], modes[3]), p.plant_M)
             rows += 1
         until_log -= 1
-        if i == n_steps:
+        if i == p.n_steps:
             break
-        t_end = (i + 1) * h
-        n_step_events = 0
-        while t < t_end:
-            # one RK4 step to the next stop, in the current modes
-            t_b = _next_stop(t_end, bt, bhead, bn, t_edge, t_fc)
-            hseg = t_b - t
-            Fc_b = held_level(p, t_b, t_held)
-            y_b = rk4_segment(t, hseg, t_held, y, k1, p, ht, hv, hdr, hdl, first, last, cap,
-                              cur, init, nx, nv, Fc, Fc_b, d, s, q)
-            f_b, sig_b, ev_b, meas_b = evaluate(t_b, t_held, y_b, p, ht, hv, hdr, hdl, first,
-                                                last, cap, cur, init, nx, nv, Fc_b, d, s, q)
-            hit = -1
-            # the signs at the end of the trial step: where a signal leaves 0 inside it, its
-            # value at the located instant may still read 0, its sign at the end does not
-            hint_d = _sign(y_b[V])
-            hint_s = _sign(sig_b[4])
-            # the stiction reading (friction.rest_velocity, off by default): a sliding mass
-            # that has been faster than it stops when it falls below it; off, a mass rests
-            # only where v reaches 0, and a creep that decays towards 0 is a creep
-            v_rest = p.friction_rest_velocity if (
-                stick_model and d * y[V] > p.friction_rest_velocity) else 0.0
-            ea = (ev[0] - v_rest, ev[1], ev[2])
-            eb = (ev_b[0] - v_rest, ev_b[1], ev_b[2])
-            for e in range(3):
-                if eb[e] < 0.0 and ea[e] < 0.0:
-                    # negative at both ends: a mode left inconsistent by a simultaneous
-                    # switch (two functions crossing zero together): switch it here
-                    hit = e
-                    break
-            if hit >= 0:
-                t_b = t
-                y_b, f_b, sig_b, ev_b, meas_b, Fc_b = y, k1, sig, ev, meas, Fc
-            elif (eb[0] < 0.0 <= ea[0]) or (eb[1] < 0.0 <= ea[1]) or (eb[2] < 0.0 <= ea[2]):
-                # the earliest root among the event functions that went negative, on the
-                # step's dense output (bracketing regula falsi with the Illinois halving)
-                t_star = t_b
-                for e in range(3):
-                    if not eb[e] < 0.0 <= ea[e]:
-                        continue
-                    lo, hi = t, t_b
-                    g_lo, g_hi = ea[e], eb[e]
-                    side = 0
-                    for _ in range(200):
-                        if hi - lo <= tol_t:
-                            break
-                        tm = hi - g_hi * (hi - lo) / (g_hi - g_lo)
-                        if g_lo == 0.0 or not (lo < tm < hi):
-                            tm = 0.5 * (lo + hi)
-                        ym = hermite_state(y, k1, y_b, f_b, (tm - t) / hseg, hseg)
-                        gm = evaluate(tm, t_held, ym, p, ht, hv, hdr, hdl, first, last, cap,
-                                      cur, init, nx, nv, held_level(p, tm, t_held),
-                                      d, s, q)[2][e]
-                        if e == 0:
-                            gm -= v_rest
-                        if gm >= 0.0:
-                            lo, g_lo = tm, gm
-                            if side == 1:
-                                g_hi *= 0.5
-                            side = 1
-                        else:
-                            hi, g_hi = tm, gm
-                            if side == -1:
-                                g_lo *= 0.5
-                            side = -1
-                    if hi < t_star or hit < 0:
-                        t_star = min(t_star, hi)
-                        hit = e
-                if t_star < t_b:  # step again, from the start to the switching instant
-                    t_b = t_star
-                    hseg = t_b - t
-                    Fc_b = held_level(p, t_b, t_held)
-                    y_b = rk4_segment(t, hseg, t_held, y, k1, p, ht, hv, hdr, hdl, first,
-                                      last, cap, cur, init, nx, nv, Fc, Fc_b, d, s, q)
-                    f_b, sig_b, ev_b, meas_b = evaluate(t_b, t_held, y_b, p, ht, hv, hdr, hdl,
-                                                        first, last, cap, cur, init, nx, nv,
-                                                        Fc_b, d, s, q)
-            # accept the segment: its end is a sample of the delay line (slopes from the
-            # left: the old modes)
-            if t_b > t:
-                t = t_b
-                y = y_b
-                k1, sig, ev, meas = f_b, sig_b, ev_b, meas_b
-                Fc = Fc_b
-                if last - first + 1 >= cap:
-                    ht, hv, hdr, hdl, hm, cap = _grow(ht, hv, hdr, hdl, hm, first, last, cap)
-                last += 1
-                _store(ht, hv, hdr, hdl, hm, last, cap, t, y, k1, d)
-                while first < last and ht[(first + 1) % cap] < t - keep:
-                    first += 1
-            if q != FREE and p.projection:  # on a bound, z is slaved: z = bound + g(v_hat)
-                y = _with_z(y, _bound_z(p, q, sig[4]))
-            # breakpoints and input edges reached here, and what they propagate
-            reached = hit >= 0
-            level = 0 if hit >= 0 else MAX_LEVEL
-            while bn > 0 and bt[bhead] <= t + tol_t:
-                level = min(level, bl[bhead])
-                bhead += 1
-                bn -= 1
-                reached = True
-            if t_edge <= t + tol_t:
-                t_edge = next_edge(p, t + tol_t)
-                level = 0
-                reached = True
-            if t_fc <= t + tol_t:
-                t_fc = math.inf
-                level = 0
-                reached = True
-            if reached and level < MAX_LEVEL:
-                for D in delays:
-                    if D > 0.0:
-                        bt, bl, bhead, bn = _insert(bt, bl, bhead, bn, t + D, level + 1,
-                                                    tol_t)
-            if hit >= 0:  # the switch
-                n_events += 1
-                n_step_events += 1
-                if n_step_events > MAX_EVENTS_PER_STEP:
-                    status = ZENO
-                    t_fail = t
-                    break
-                u_now = sig[2]
-                if hit == 0:  # the plant's mode
-                    if stick_model and d != 0.0:  # the mass stops: v = 0 exactly
-                        y = _at_rest(y)
-                        u_test = u_now
-                        if exact and p.observer_compensation:  # at rest, s = sgn(0) = 0
-                            # the compensation as u holds it (clipped with
-                            # observer.bound_on = "compensation")
-                            u_test = u_now - M * compensation_estimate(p, sig[5]) * s
-                        d = 0.0 if abs(u_test) <= static_level(p, Fc) else _sign(u_test)
-                    elif stick_model:  # break-away, the way the applied force pushes
-                        d = _sign(u_now)
-                    elif d != 0.0:  # v changes sign
-                        d = -d
-                    else:  # v leaves 0
-                        d = hint_d
-                    if exact:
-                        s = d
-                elif hit == 1:  # the compensation's sign: v_hat crosses 0 (sgn) or enters
-                    # the dead band (s -> 0); or leaves 0, the band, the way it goes
-                    s = hint_s if s == 0.0 else (0.0 if deadband else -s)
-                elif q == FREE:  # the estimate reaches a bound
-                    q = LOWER if sig[5] < 0.5 * p.observer_a_max else UPPER
-                    if p.projection:
-                        y = _with_z(y, _bound_z(p, q, sig[4]))
-                else:  # ... or leaves it
-                    q = FREE
-            if reached:
-                # the next segment's held inputs, and the slopes from the right here
-                t_next = _next_stop(t_end, bt, bhead, bn, t_edge, t_fc)
-                t_held = 0.5 * (t + t_next) if t_next > t else t
-                Fc = held_level(p, t, t_held)
-                hm[last % cap] = d  # the mode from here on, after the switch
-                if delayed_sign:  # s = sgn(v_o) = the direction of the mass T_d ago
-                    s = delayed_direction(ht, hm, first, last, cap, cur[0], t_held - Td, y0[V])
-                k1, sig, ev, meas = evaluate(t, t_held, y, p, ht, hv, hdr, hdl, first, last,
-                                             cap, cur, init, nx, nv, Fc, d, s, q)
-                _set_right(hdr, last, cap, k1)
+        counts = (counts[0], zero)
+        while True:
+            status, pt, modes, line, queue, inputs, counts = advance(
+                (i + 1) * p.solver_step, pt, modes, p, address(hist), address(bq), line,
+                queue, inputs, counts, init, nx, nv)
+            if status != ROOM:
+                break
+            hist, bq, line, queue = make_room(hist, bq, line, queue)
         if status != OK:
             break
-        ok = True
-        for j in range(NSTATE):
-            ok = ok and math.isfinite(y[j])
-        if not ok or abs(y[X]) > bound or abs(y[V]) > bound:
+        if diverged(pt[1], p.solver_bound):
             status = DIVERGED
-            t_fail = t
             break
-    return rows, status, t_fail, n_events
+    t_fail = pt[0] if status != OK else np.nan
+    return rows, status, t_fail, counts[0]

@@ -31,7 +31,9 @@ import sys
 from pathlib import Path
 
 import numba
+from numba import types
 from numba.core.caching import FunctionCache
+from numba.extending import intrinsic, overload
 
 #: Set in the environment once the no-cache line is said, so that worker processes started
 #: afterwards do not say it again.
@@ -52,8 +54,8 @@ def _say(key: str, message: str) -> None:
 #: kernels, the blocks they inline and the state and log indices of packing.py, and the
 #: codes and declarations they read as constants. Not the rest of fcomp/sim and fcomp/model
 #: (simulate.py, params.py, ...), whose edits leave the compiled code as it is.
-KERNEL_SOURCES = ("sim/jit.py", "sim/kernel.py", "sim/events.py", "sim/packing.py",
-                  "sim/blocks/*.py", "model/registry.py", "model/variants.py",
+KERNEL_SOURCES = ("sim/jit.py", "sim/loop.py", "sim/kernel.py", "sim/events.py",
+                  "sim/packing.py", "sim/blocks/*.py", "model/registry.py", "model/variants.py",
                   "model/friction_models.py")
 
 
@@ -169,3 +171,47 @@ def njit(fn=None, *, inline: bool = False, nogil: bool = False):
         return _cached(dispatcher)
 
     return compiled if fn is None else compiled(fn)
+
+
+# --- arrays without reference counts -------------------------------------------------------
+# A compiled function that numba does not inline updates the reference count of every array
+# it is passed, on entry and on exit, with an atomic instruction; in a loop of small pieces
+# those updates cost more than the arithmetic (issue 23 measured half of the event kernel's
+# time in them). The kernels therefore hand their work arrays to such pieces as an integer,
+# the array's address (:func:`address`), and a piece looks at it through :func:`view`: an
+# array over the same memory that owns none of it, so numba counts no references for it.
+# The kernel that allocated the array keeps it alive while the pieces run. With the JIT
+# off (NUMBA_DISABLE_JIT=1) the "address" is the array itself and the view is that array.
+
+
+@intrinsic
+def _float64_pointer(typingctx, addr):
+    """The integer ``addr`` as a float64 pointer (compiled code only)."""
+    sig = types.CPointer(types.float64)(addr)
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(signature.return_type))
+
+    return sig, codegen
+
+
+def address(a):
+    """The address of the float64 C-contiguous array ``a``'s data, for :func:`view`; in
+    Python (JIT off), ``a`` itself."""
+    return a
+
+
+def view(handle, rows, cols):
+    """The float64 array of shape (rows, cols) at the address ``handle`` (:func:`address`),
+    which owns no memory and has no reference count; in Python, ``handle`` itself."""
+    return handle
+
+
+@overload(address, inline="always")
+def _address(a):
+    return lambda a: a.ctypes.data
+
+
+@overload(view, inline="always")
+def _view(handle, rows, cols):
+    return lambda handle, rows, cols: numba.carray(_float64_pointer(handle), (rows, cols))

@@ -14,6 +14,7 @@ import math
 
 from fcomp.sim.jit import njit
 from fcomp.model.registry import DELAY_INTERP
+from fcomp.sim.packing import NDELAYED
 
 LINEAR = DELAY_INTERP["linear"]
 
@@ -46,24 +47,38 @@ def ring_value(buf, col: int, dcol: int, j0: int, j1: int, w: float, h: float,
     b = buf[j1, col]
     if interp == LINEAR:
         return a + w * (b - a)
-    da = buf[j0, dcol] * h
-    db = buf[j1, dcol] * h
-    w2 = w * w
-    w3 = w2 * w
-    return ((2.0 * w3 - 3.0 * w2 + 1.0) * a + (w3 - 2.0 * w2 + w) * da
-            + (-2.0 * w3 + 3.0 * w2) * b + (w3 - w2) * db)
+    return hermite(a, buf[j0, dcol] * h, b, buf[j1, dcol] * h, w)
 
 
 # --- the delay line of the event-located method -----------------------------------------
 # Its samples are the ends of every accepted segment: the grid steps and the switching
 # instants between them, so that no interpolation spans a kink of a delayed signal. Each
 # sample keeps the signal's value and its derivative from the left and from the right
-# (they differ at a switching instant). Samples live in a ring of capacity cap under
-# absolute indices first..last (slot = index % cap).
+# (they differ at a switching instant). Samples live in one array h[slot, column], a ring
+# of capacity cap, a power of two, under absolute indices first..last (slot = index &
+# (cap - 1), the remainder of index / cap without a division); a sample's row
+# holds its time, the mass's direction mode from it on, and per signal (column c of
+# fcomp.sim.packing.DELAYED) the value at H_VALUE + c, the slopes at H_RIGHT + c and
+# H_LEFT + c.
+
+H_TIME, H_MODE, H_VALUE = 0, 1, 2
+H_RIGHT = H_VALUE + NDELAYED
+H_LEFT = H_RIGHT + NDELAYED
+NHISTORY = H_LEFT + NDELAYED  # columns of a sample
+
+
+@njit
+def hermite(a: float, da: float, b: float, db: float, w: float) -> float:
+    """The cubic Hermite interpolant at the fraction w between the values a and b with
+    the slopes da and db (both times the interval's length)."""
+    w2 = w * w
+    w3 = w2 * w
+    return ((2.0 * w3 - 3.0 * w2 + 1.0) * a + (w3 - 2.0 * w2 + w) * da
+            + (-2.0 * w3 + 3.0 * w2) * b + (w3 - w2) * db)
 
 
 @njit(inline=True)
-def history_locate(ht, first: int, last: int, cap: int, j: int, q: float) -> int:
+def history_locate(h, first: int, last: int, cap: int, j: int, q: float) -> int:
     """The absolute index j, first <= j <= last, with t_j <= q < t_{j+1} (j = last when
     q >= t_last), walked to from a previous answer j: queries move forward with time, and
     only a root search steps back within one segment."""
@@ -71,36 +86,43 @@ def history_locate(ht, first: int, last: int, cap: int, j: int, q: float) -> int
         j = first
     if j > last:
         j = last
-    while j < last and ht[(j + 1) % cap] <= q:
+    while j < last and h[(j + 1) & (cap - 1), H_TIME] <= q:
         j += 1
-    while j > first and ht[j % cap] > q:
+    while j > first and h[j & (cap - 1), H_TIME] > q:
         j -= 1
     return j
 
 
 @njit(inline=True)
-def history_value(ht, hv, hdr, hdl, last: int, cap: int, j: int, q: float, col: int,
-                  interp: int):
-    """(value, time derivative) of column col of the samples at time q in [t_j, t_{j+1}]:
-    linear interpolation (Simulink's Transport Delay) or cubic Hermite with the right
-    derivative at t_j and the left derivative at t_{j+1}."""
-    k0 = j % cap
-    a = hv[k0, col]
+def history_at(h, last: int, cap: int, j: int, q: float):
+    """Where time q lies in [t_j, t_{j+1}]: (slot of j, slot of j + 1, weight
+    w = (q - t_j) / (t_{j+1} - t_j), the interval's length, whether j is the newest
+    sample). Found once for all the signals read at q."""
+    k0 = j & (cap - 1)
     if j == last:
-        return a, hdr[k0, col]
-    k1 = (j + 1) % cap
-    t0 = ht[k0]
-    dt = ht[k1] - t0
-    w = (q - t0) / dt
-    b = hv[k1, col]
+        return k0, k0, 0.0, 0.0, True
+    k1 = (j + 1) & (cap - 1)
+    t0 = h[k0, H_TIME]
+    dt = h[k1, H_TIME] - t0
+    return k0, k1, (q - t0) / dt, dt, False
+
+
+@njit(inline=True)
+def history_value(h, at, col: int, interp: int):
+    """(value, time derivative) of signal col at the place ``at`` (:func:`history_at`):
+    linear interpolation (Simulink's Transport Delay) or cubic Hermite with the right
+    derivative at t_j and the left derivative at t_{j+1}; at and beyond the newest sample,
+    its value and its right derivative."""
+    k0, k1, w, dt, newest = at
+    a = h[k0, H_VALUE + col]
+    if newest:
+        return a, h[k0, H_RIGHT + col]
+    b = h[k1, H_VALUE + col]
     if interp == LINEAR:
         return a + w * (b - a), (b - a) / dt
-    da = hdr[k0, col] * dt
-    db = hdl[k1, col] * dt
+    da = h[k0, H_RIGHT + col] * dt
+    db = h[k1, H_LEFT + col] * dt
     w2 = w * w
-    w3 = w2 * w
-    value = ((2.0 * w3 - 3.0 * w2 + 1.0) * a + (w3 - 2.0 * w2 + w) * da
-             + (-2.0 * w3 + 3.0 * w2) * b + (w3 - w2) * db)
     rate = ((6.0 * w2 - 6.0 * w) * a + (3.0 * w2 - 4.0 * w + 1.0) * da
             + (6.0 * w - 6.0 * w2) * b + (3.0 * w2 - 2.0 * w) * db) / dt
-    return value, rate
+    return hermite(a, da, b, db, w), rate

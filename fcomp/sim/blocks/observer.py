@@ -68,10 +68,16 @@ def compensation_sign(p, v_hat: float) -> float:
 
 
 @njit(inline=True)
+def raw_estimate(p, z: float, v_hat: float) -> float:
+    """a_hat = z - g(v_hat), eq. (33) [m/s^2], before any projection. ``p`` is the kernel's
+    parameter tuple (fcomp.sim.packing)."""
+    return z - g_value(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
+
+
+@njit(inline=True)
 def estimate(p, z: float, v_hat: float) -> float:
-    """a_hat = z - g(v_hat), eq. (33) [m/s^2]; kept in [0, a_max] when the projection is on.
-    ``p`` is the kernel's parameter tuple (fcomp.sim.packing)."""
-    a_hat = z - g_value(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
+    """a_hat = z - g(v_hat), eq. (33) [m/s^2]; kept in [0, a_max] when the projection is on."""
+    a_hat = raw_estimate(p, z, v_hat)
     if p.projection:
         a_hat = min(max(a_hat, 0.0), p.observer_a_max)
     return a_hat
