@@ -65,9 +65,11 @@ from fcomp.sim.simulate import new_log  # noqa: E402
 from fcomp.sim.packing import FIELDS, LOG_COLUMNS, NLOG, initial_state, log_rows, pack  # noqa: E402
 from fcomp.model.params import make_params  # noqa: E402
 from fcomp.model.registry import (CONTROLLER, DELAY_INTERP, FRICTION,  # noqa: E402
-                                  G_FUNCTION, METHOD, PREDICTOR, REFERENCE, STATUS, STATUS_NAMES)
+                                  G_FUNCTION, METHOD, PREDICTOR, REFERENCE, SIGN, STATUS,
+                                  STATUS_NAMES)
 
 SOURCE = ROOT / "bench" / "c_loop" / "loop.c"
+FAST = ROOT / "bench" / "c_loop" / "fast.c"
 BUILD = ROOT / "build" / "c_loop"
 #: The kernel's stop flag, never set here (fcomp.sim.simulate sets it on Ctrl-C).
 NO_STOP = np.zeros(1, dtype=np.int8)
@@ -83,6 +85,8 @@ CONFIGS = {
     "Table 3: lugre, h = 2.5e-5": {**TABLE, "friction.model": "lugre", "solver.step": 2.5e-5},
     "defaults: coulomb, h = 1e-5": {"friction.model": "coulomb", "solver.step": 1e-5},
     "defaults: lugre, h = 1e-5": {"friction.model": "lugre", "solver.step": 1e-5},
+    "lugre, h = 1e-5, hermite delays": {"friction.model": "lugre", "solver.step": 1e-5,
+                                        "measurement.interp": "hermite"},
 }
 
 #: fcomp_c_unsupported's reason codes.
@@ -91,6 +95,7 @@ UNSUPPORTED = {1: "solver.method is not rk4", 2: "friction.model is not none/cou
                5: "controller.form is not step", 6: "reference.kind is not step",
                7: "measurement.interp is not linear", 8: "measurement noise",
                10: "the specialised build was compiled for other model choices",
+               11: "a delay below one step, or a drifting Fc (fast.c)",
                20: "log array too short", 21: "out of memory"}
 
 #: The model choices the specialised build fixes: (-D macro, kernel field).
@@ -100,7 +105,7 @@ SPECIALISED = (("FIX_FRICTION", "friction_model"), ("FIX_PREDICTOR", "predictor_
                ("FIX_COMPENSATION", "observer_compensation"))
 
 #: C macro prefixes of the registries the C code names codes of.
-REGISTRIES = {"FRICTION": FRICTION, "PREDICTOR": PREDICTOR, "G": G_FUNCTION,
+REGISTRIES = {"FRICTION": FRICTION, "PREDICTOR": PREDICTOR, "G": G_FUNCTION, "SIGN": SIGN,
               "REFERENCE": REFERENCE, "CONTROLLER": CONTROLLER, "METHOD": METHOD,
               "INTERP": DELAY_INTERP, "STATUS": STATUS}
 
@@ -156,24 +161,37 @@ def flags(opt: str, march: str) -> list[str]:
 LISTINGS: list[Path] = []  # gcc's assembly of the builds of this run (--asm)
 
 
-def build(defines: dict[str, int], base_flags: list[str], asm: bool) -> Path:
-    """Compile loop.c with the -D defines into a shared library in BUILD (reused while the
-    source, the generated header and the flags are unchanged); returns its path."""
+#: The C builds, each compared with fcomp's kernel, and their names in the tables.
+C_IMPLS = ("c_fast", "c_fast1", "c_spec", "c_runtime")
+NAMES = {"c_fast": "C fast", "c_fast1": "C fast, one exp", "c_spec": "C specialised",
+         "c_runtime": "C run-time"}
+
+#: fast.c's -D constants: (macro, kernel field).
+FAST_DEFINES = (("FRICTION", "friction_model"), ("ORDER", "predictor_order"),
+                ("FILTER", "reference_filter"), ("PROJECTION", "projection"),
+                ("COMPENSATION", "observer_compensation"))
+
+
+def build(defines: dict[str, int], base_flags: list[str], asm: bool,
+          source: Path = SOURCE) -> Path:
+    """Compile loop.c (or ``source``) with the -D defines into a shared library in BUILD
+    (reused while the source, the generated header and the flags are unchanged); returns
+    its path."""
     BUILD.mkdir(parents=True, exist_ok=True)
     header = layout_header()
     (BUILD / "fcomp_layout.h").write_text(header)
     dflags = [f"-D{k}={v}" for k, v in defines.items()]
     cmd = ["gcc", *base_flags, *dflags, "-I", str(BUILD)]
-    key = hashlib.sha256("\0".join([SOURCE.read_text(), header, *cmd]).encode()).hexdigest()
+    key = hashlib.sha256("\0".join([source.read_text(), header, *cmd]).encode()).hexdigest()
     tag = "spec_" + "_".join(str(v) for v in defines.values()) if defines else "runtime"
-    lib = BUILD / f"loop_{tag}_{key[:12]}.so"
+    lib = BUILD / f"{source.stem}_{tag}_{key[:12]}.so"
     if not lib.exists():
         tmp = lib.with_suffix(f".{os.getpid()}.tmp")
-        subprocess.run([*cmd, "-shared", "-o", str(tmp), str(SOURCE), "-lm"], check=True)
+        subprocess.run([*cmd, "-shared", "-o", str(tmp), str(source), "-lm"], check=True)
         tmp.replace(lib)
     if asm:
-        listing = BUILD / f"loop_{tag}.s"
-        subprocess.run([*cmd, "-S", "-o", str(listing), str(SOURCE)], check=True)
+        listing = BUILD / f"{source.stem}_{tag}.s"
+        subprocess.run([*cmd, "-S", "-o", str(listing), str(source)], check=True)
         LISTINGS.append(listing)
     return lib
 
@@ -192,9 +210,14 @@ class CLoop:
         self.lib.fcomp_c_unsupported.argtypes = [ctypes.POINTER(KParams)]
 
     def check(self, cp: KParams) -> None:
-        why = self.lib.fcomp_c_unsupported(ctypes.byref(cp))
+        why = self.unsupported(cp)
         if why:
-            raise SystemExit(f"c_loop: not supported by {self.lib._name}: {UNSUPPORTED[why]}")
+            raise SystemExit(f"c_loop: not supported by {self.lib._name}: {why}")
+
+    def unsupported(self, cp: KParams) -> str:
+        """Why this build cannot run ``cp`` ("" when it can)."""
+        why = self.lib.fcomp_c_unsupported(ctypes.byref(cp))
+        return UNSUPPORTED[why] if why else ""
 
     def __call__(self, cp: KParams, y0: np.ndarray, log: np.ndarray):
         """(rows, status, t_fail) as the numba kernel returns them."""
@@ -283,16 +306,21 @@ def main() -> None:
         kp = pack(p)
         y0 = initial_state(p)
         cp = c_params(kp)
-        runtime.check(cp)
         defines = {macro: int(getattr(kp, field)) for macro, field in SPECIALISED}
         spec = CLoop(build(defines, base_flags, a.asm))
-        spec.check(cp)
+        fast = CLoop(build({m: int(getattr(kp, f)) for m, f in FAST_DEFINES}, base_flags,
+                           a.asm, FAST))
+        fast.check(cp)
+        fast1 = CLoop(build({**{m: int(getattr(kp, f)) for m, f in FAST_DEFINES}, "ONE_EXP": 1},
+                            base_flags, a.asm, FAST))
+        runners = {"fcomp": lambda log, kp=kp, y0=y0: kernel.simulate_kernel(kp, y0, log,
+                                                                             NO_STOP)}
+        for impl, lib in (("c_fast", fast), ("c_fast1", fast1), ("c_spec", spec),
+                          ("c_runtime", runtime)):
+            if not lib.unsupported(cp):  # loop.c has linear delays only
+                runners[impl] = lambda log, f=lib, cp=cp, y0=y0: f(cp, y0, log)
         cases.append({"name": name, "overrides": overrides, "kp": kp, "y0": y0, "cp": cp,
-                      "defines": defines, "runners": {
-                          "fcomp": lambda log, kp=kp, y0=y0:
-                              kernel.simulate_kernel(kp, y0, log, NO_STOP),
-                          "c_spec": lambda log, f=spec, cp=cp, y0=y0: f(cp, y0, log),
-                          "c_runtime": lambda log, f=runtime, cp=cp, y0=y0: f(cp, y0, log)}})
+                      "defines": defines, "runners": runners})
 
     # one untimed run each: loads numba's cached kernel and the libraries, gives the logs
     for c in cases:
@@ -304,8 +332,8 @@ def main() -> None:
             c["logs"][impl] = log[:rows]
             c["ends"][impl] = (int(rows), STATUS_NAMES[int(status)], float(t_fail))
         c["check"] = {impl: compare(c["logs"]["fcomp"], c["logs"][impl])
-                      for impl in ("c_spec", "c_runtime")}
-        for impl in ("c_spec", "c_runtime"):
+                      for impl in C_IMPLS if impl in c["runners"]}
+        for impl in c["check"]:
             if not same_end(c["ends"][impl], c["ends"]["fcomp"]):
                 c["check"][impl]["identical"] = False
                 c["check"][impl]["ends"] = c["ends"][impl]
@@ -333,34 +361,34 @@ def main() -> None:
 
     load_end = os.getloadavg()
     table = []
-    print(f"| configuration | fcomp ns/step | C specialised ns/step | C run-time ns/step | "
-          f"fcomp / C specialised | fcomp / C run-time | logs identical |")
-    print("|---|---|---|---|---|---|---|")
+    names = " | ".join(NAMES[i] for i in C_IMPLS)
+    print(f"| configuration | fcomp ns/step | {names} | "
+          + " | ".join(f"fcomp / {NAMES[i]}" for i in C_IMPLS) + " | logs |")
+    print("|---|---|" + "---|" * (2 * len(C_IMPLS)) + "---|")
     for c in cases:
         m = {impl: statistics.median(v) for impl, v in c["cpu_ns"].items()}
         low = {impl: min(v) for impl, v in c["cpu_ns"].items()}
-        same = [c["check"][i]["identical"] for i in ("c_spec", "c_runtime")]
-        mark = "yes" if all(same) else "no: " + "; ".join(
-            f"{i} max {c['check'][i].get('max_abs_diff', '?')}" for i in ("c_spec", "c_runtime")
-            if not c["check"][i]["identical"])
-        print(f"| {c['name']} | {m['fcomp']:.0f} | {m['c_spec']:.0f} | {m['c_runtime']:.0f} | "
-              f"{m['fcomp'] / m['c_spec']:.2f} | {m['fcomp'] / m['c_runtime']:.2f} | {mark} |")
+        mark = "; ".join(f"{NAMES[i]} " + ("identical" if c["check"][i]["identical"] else
+                                           f"max diff {c['check'][i].get('max_abs_diff', 0):.1e}")
+                         for i in c["check"])
+        ns = " | ".join(f"{m[i]:.0f}" if i in m else "-" for i in C_IMPLS)
+        ratio = " | ".join(f"{m['fcomp'] / m[i]:.2f}" if i in m else "-" for i in C_IMPLS)
+        print(f"| {c['name']} | {m['fcomp']:.0f} | {ns} | {ratio} | {mark} |")
         table.append({"configuration": c["name"], "overrides": c["overrides"],
                      "n_steps": c["kp"].n_steps, "steps_done": c["steps_done"],
                      "status": c["ends"]["fcomp"][1], "log_rows": c["ends"]["fcomp"][0],
                      "specialised_defines": c["defines"],
                      "median_ns_per_step": m, "min_ns_per_step": low,
-                     "fcomp_over_c_spec": m["fcomp"] / m["c_spec"],
-                     "fcomp_over_c_runtime": m["fcomp"] / m["c_runtime"],
+                     **{f"fcomp_over_{i}": m["fcomp"] / m[i] for i in C_IMPLS if i in m},
                      "ns_per_step": c["cpu_ns"], "logs": c["check"]})
     elapsed = time.perf_counter() - started
     # on a loaded machine the fastest repetition varies less than the median
-    print("\n| configuration | minimum ns/step: fcomp | C specialised | C run-time |")
-    print("|---|---|---|---|")
+    print(f"\n| configuration | minimum ns/step: fcomp | {names} |")
+    print("|---|---|" + "---|" * len(C_IMPLS))
     for r in table:
         low = r["min_ns_per_step"]
-        print(f"| {r['configuration']} | {low['fcomp']:.0f} | {low['c_spec']:.0f} | "
-              f"{low['c_runtime']:.0f} |")
+        cells = " | ".join(f"{low[i]:.0f}" if i in low else "-" for i in C_IMPLS)
+        print(f"| {r['configuration']} | {low['fcomp']:.0f} | {cells} |")
     print(f"\nthread CPU time per step, medians of {a.reps} interleaved repetitions; gcc "
           f"{' '.join(base_flags)}; FMA instructions: {fma or 'not counted (run with --asm)'}; "
           f"load average {load_start[0]:.2f} at the start, {load_end[0]:.2f} at the end; "

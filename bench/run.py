@@ -389,6 +389,7 @@ def render(res) -> str:
               "20-28 % slower) cost more speed than the target allows."]
     L.append("")
     L += c_loop_section()
+    L += event_cost_section()
     L += convergence_sections()
     L += step_halving_section()
     L += conditioning_cost_section()
@@ -408,26 +409,61 @@ def c_loop_section() -> list[str]:
     d = _bench_result("c_loop.json")
     if d is None:
         return []
-    L = ["### The kernel against a hand-written C loop", "",
+    impls = ("c_fast", "c_fast1", "c_spec", "c_runtime")
+    L = ["### The kernel against hand-written C loops", "",
          f"From `python bench/c_loop.py` (bench/results/c_loop.json, {d['date']}, medians of "
          f"{d['reps']} interleaved repetitions of {d['steps']:,} plain-RK4 steps, thread CPU "
-         f"time; gcc {' '.join(d['gcc_flags'][:4])}). *C specialised* has the configuration's "
-         "model choices as preprocessor constants; *C run-time* branches on them as fcomp "
-         "does. The logs of all three are compared bit for bit.", "",
-         "| configuration | fcomp ns/step | C specialised | C run-time | fcomp / C specialised "
-         "| fcomp / C run-time | logs identical |", "|---|---|---|---|---|---|---|"]
+         f"time; gcc {' '.join(d['gcc_flags'][:4])}). *C fast* (bench/c_loop/fast.c) is the "
+         "bound: written for speed from the paper's equations for one configuration at a "
+         "time, with only the states that configuration moves, the delay line's slots found "
+         "once per step and once for both delays, and one finiteness test of the state per "
+         "step. *C fast, one exp* also takes the observer's g and g' from one exponential "
+         "(tanh from the exp of ln cosh): one libm call less per right-hand side, and logs "
+         "that differ from fcomp's by rounding (largest difference below). "
+         "*C specialised* and *C run-time* (bench/c_loop/loop.c) follow fcomp's kernel "
+         "function for function, with the model choices as preprocessor constants or "
+         "branched on at run time (linear delays only). Every log is compared with fcomp's "
+         "bit for bit.", "",
+         "| configuration | fcomp ns/step | C fast | C fast, one exp | C specialised | C run-time "
+         "| fcomp / C fast | fcomp / C fast, one exp | fcomp / C specialised "
+         "| fcomp / C run-time | logs |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for c in d["configurations"]:
         m = c["median_ns_per_step"]
-        same = all(v.get("identical", False) for v in c.get("logs", {}).values()) \
-            if isinstance(c.get("logs"), dict) else c.get("logs_identical", "")
-        L.append(f"| {c['configuration']} | {m['fcomp']:.0f} | {m['c_spec']:.0f} | "
-                 f"{m['c_runtime']:.0f} | {c['fcomp_over_c_spec']:.2f} | "
-                 f"{c['fcomp_over_c_runtime']:.2f} | {'yes' if same is True else same} |")
-    L += ["", "The remaining factor over the specialised loop is the branches on the model "
-          "choices (the run-time C loop pays most of it too) and one array passed into the "
-          "IR-inlined measure() three times a step, whose reference-count updates numba's "
-          "pruning keeps. The event-located kernel has no C counterpart; its cost is in the "
-          "step-halving table of section 5.", ""]
+        logs = c.get("logs", {})
+        names = {"c_fast": "C fast", "c_fast1": "one exp", "c_spec": "C specialised",
+                 "c_runtime": "C run-time"}
+        differ = [f"{names.get(i, i)} by up to {v.get('max_abs_diff', 0):.1e}"
+                  for i, v in logs.items() if not v.get("identical")]
+        same = "bit-identical" + (" but " + ", ".join(differ) if differ else "")
+        ns = " | ".join(f"{m[i]:.0f}" if i in m else "-" for i in impls)
+        ratio = " | ".join(f"{c[f'fcomp_over_{i}']:.2f}" if f"fcomp_over_{i}" in c else "-"
+                           for i in impls)
+        L.append(f"| {c['configuration']} | {m['fcomp']:.0f} | {ns} | {ratio} | {same} |")
+    L += [""]
+    return L
+
+
+def event_cost_section() -> list[str]:
+    """The event-located kernel against plain RK4 per grid step, from bench/event_cost.py."""
+    d = _bench_result("event_cost.json")
+    if d is None:
+        return []
+    L = ["### The event-located kernel against fixed-step RK4", "",
+         "From `python bench/event_cost.py` (bench/results/event_cost.json): a table's runs "
+         "as its sweep runs them (rk4_events at the committed step) and the same runs under "
+         "the fixed-step method at that step (rk4 for Table 2, rk4_lugre_exp for Table 3, "
+         "whose stiff bristles plain RK4 cannot take at that step); kernel thread CPU time "
+         "summed over the runs, repetitions interleaved, median and range of the ratio.", "",
+         "| table | runs | grid steps | located events | rk4_events ms | fixed-step ms | "
+         "rk4_events / fixed step per grid step |", "|---|---|---|---|---|---|---|"]
+    for table, sides in d["tables"].items():
+        r = sides["this"]
+        lo, hi = r["ratio_range"]
+        L.append(f"| {table} | {r['runs']} | {r['steps']:,} | {r['events']:,} | "
+                 f"{statistics.median(r['event_s']) * 1e3:.0f} | "
+                 f"{statistics.median(r['fixed_s']) * 1e3:.0f} | "
+                 f"{r['ratio_median']:.2f} ({lo:.2f}-{hi:.2f}) |")
+    L += [""]
     return L
 
 

@@ -395,3 +395,16 @@ def test_reproduction_step_table_is_the_step_halving_file():
                     continue
                 i = min(range(len(steps)), key=lambda j: abs(steps[j] - r["h"]))
                 assert cells[i] == str(r["agree"]), (table, method, r["h"], cells[i])
+
+
+def test_performance_md_is_rendered_from_the_bench_results():
+    """docs/performance.md is what ``python bench/run.py --render-only`` writes from the
+    committed bench/results/*.json, so that none of its numbers is stale against the file
+    that holds it (a benchmark rerun without the render, or an edit by hand, fails here)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bench_run", ROOT / "bench" / "run.py")
+    bench_run = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench_run)
+    res = json.loads((ROOT / "bench" / "results" / "bench.json").read_text())
+    assert bench_run.render(res) == (ROOT / "docs" / "performance.md").read_text()
