@@ -36,8 +36,9 @@ def test_a_library_call_that_compiles_says_so_once(uncached, capsys):
     sim.simulate(QUICK)
     sim.simulate({**QUICK, "solver.method": "rk4_lugre_exp"})  # the same kernel as rk4
     lines = capsys.readouterr().err.splitlines()
-    assert lines == ["fcomp: compiling the rk4 kernel for this machine, about 40 s (once: "
-                     "later runs load it from numba's cache)"]
+    estimate = sim.COMPILE_ESTIMATE_S["rk4"]
+    assert lines == [f"fcomp: compiling the rk4 kernel for this machine, about {estimate:.0f} s "
+                     "(once: later runs load it from numba's cache)"]
 
 
 def test_a_kernel_in_the_cache_is_not_announced(monkeypatch, capsys):
@@ -70,8 +71,9 @@ def test_plain_progress_keeps_printing_while_compiling(small_config):
     assert sim.compile_notice is not shown.compiled  # given back
     lines = stream.getvalue().splitlines()
     assert lines[0] == "sweep: 0/10 runs done, 0 failed, 0s elapsed, about ? left"
+    estimate = sim.COMPILE_ESTIMATE_S["rk4_events"]  # the message's, not the one passed
     assert lines[1].startswith("fcomp: compiling the rk4_events kernel for this machine, "
-                               "about 65 s")
+                               f"about {estimate:.0f} s")
     ticks = [line for line in lines[2:] if line.endswith("elapsed, compiling the kernel")]
     assert len(ticks) >= 3 and COMPILING not in lines
 

@@ -32,7 +32,7 @@ def cached(method: str) -> bool:
 
 
 #: What the first sweep after an install or a kernel change says while numba compiles.
-COMPILING = "compiling the kernel (first run only; this takes a minute or two)"
+COMPILING = "compiling the kernel (first run only; this takes up to a minute)"
 
 
 def warm_up(notify: Callable[[str], None] | None = None,
@@ -82,7 +82,7 @@ def main() -> None:
         print("fcomp: kernels already compiled for this machine (numba's cache)", flush=True)
         return
     print(f"fcomp: compiling the {' and '.join(todo)} kernel{'s' * (len(todo) > 1)} once for "
-          "this machine (a minute or two; later runs load them from numba's cache)",
+          "this machine (up to a minute; later runs load them from numba's cache)",
           flush=True)
     start = time.perf_counter()
     with ProcessPoolExecutor(max_workers=len(todo)) as pool:
