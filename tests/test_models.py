@@ -19,7 +19,7 @@ import pytest
 from fcomp.model.friction_models import MODELS as FRICTION_MODELS
 from fcomp.model.params import make_params
 from fcomp.model.registry import CHOICES, FRICTION, METHOD
-from fcomp.model.relevance import FRICTION_USES, STICKING_MODELS, unused
+from fcomp.model.relevance import STICKING_MODELS, unused
 from fcomp.sim.blocks import friction
 from fcomp.sim.packing import pack
 from fcomp.sim.simulate import simulate
@@ -53,12 +53,27 @@ def _run(model: str, method: str):
     return r
 
 
-def test_every_registered_friction_model_has_its_derived_entries():
-    for model in FRICTION:
-        assert model in FRICTION_USES, model
-        # loading a config that names it validates and derives its unused parameters
-        assert isinstance(unused(make_params({"friction.model": model})), (set, frozenset))
-    assert set(CHOICES["friction.model"]) == set(FRICTION)
+FRICTION_PARAMETERS = ("Fc", "Fs", "Fv", "v_s", "sigma0", "sigma1", "stick_band")
+
+
+@pytest.mark.parametrize("model", [m.name for m in FRICTION_MODELS])
+def test_the_parameters_relevance_calls_unused_do_not_move_the_run(model):
+    """For every registered friction model, a friction parameter that relevance marks
+    unused leaves the simulated x, v, u and F unchanged bit for bit when it is 25 % larger,
+    and one it marks used moves them: relevance (which the tables and `fcomp params` show)
+    says what the compiled laws read. The log's column e is left out: it reads Fc for
+    every model (Fc/M - a_hat)."""
+    base = {"friction.model": model, "solver.horizon": 2.0, "solver.step": 1e-4,
+            "friction.Fs": 1.1, "solver.method": "rk4_lugre_exp"
+            if next(m for m in FRICTION_MODELS if m.name == model).bristle else "rk4"}
+    ref = simulate(base)
+    off = unused(make_params(base))
+    for name in FRICTION_PARAMETERS:
+        key = f"friction.{name}"
+        run = simulate({**base, key: getattr(make_params(base).friction, name) * 1.25})
+        same = all(np.array_equal(ref[c], run[c]) for c in ("x", "v", "u", "F"))
+        assert same == (key in off), (model, key, "unused" if key in off else "used")
+    assert set(CHOICES["friction.model"]) == {m.name for m in FRICTION_MODELS}
     assert set(STICKING_MODELS) == {m.name for m in FRICTION_MODELS if m.static}
 
 

@@ -59,9 +59,13 @@ def test_the_docs_name_every_registered_choice():
 
 
 def test_the_declarations_give_the_registries():
-    """Each registry is its declarations' name -> code, and the relevance tables their
-    parameters (fcomp.model.variants, fcomp.model.friction_models)."""
-    from fcomp.model import friction_models, relevance, variants
+    """Every registry covers one declaration table (fcomp.model.variants,
+    fcomp.model.friction_models) name for name, its codes are 0..n-1 with none twice (two
+    names on one code would share a compiled branch; a gap is a code no kernel branch
+    serves), and each declaration's parameters are fields of its section of SimParams (a
+    misspelt name would make relevance mark a parameter unused that the model reads)."""
+    from fcomp.model import friction_models, variants
+    from fcomp.model.params import SimParams
 
     declared = {"friction.model": friction_models.MODELS, "observer.g": variants.G_FUNCTIONS,
                 "observer.sign": variants.SIGNS, "predictor.name": variants.PREDICTORS,
@@ -71,6 +75,11 @@ def test_the_declarations_give_the_registries():
                 "measurement.interp": variants.DELAY_INTERPS}
     assert set(declared) == set(CHOICES)
     for dotted, decls in declared.items():
-        assert CHOICES[dotted] == {d.name: d.code for d in decls}, dotted
-    assert relevance.PREDICTOR_USES == {d.name: d.uses for d in variants.PREDICTORS}
-    assert relevance.FRICTION_USES == {d.name: d.uses for d in friction_models.MODELS}
+        assert set(CHOICES[dotted]) == {d.name for d in decls}, dotted
+        codes = sorted(CHOICES[dotted].values())
+        assert codes == list(range(len(decls))), (dotted, codes)
+    for section, decls in (("friction", friction_models.MODELS),
+                           ("predictor", variants.PREDICTORS)):
+        fields = set(SimParams.model_fields[section].annotation.model_fields)
+        for d in decls:
+            assert set(d.uses) <= fields, (section, d.name, set(d.uses) - fields)

@@ -233,7 +233,11 @@ def test_cli_tune_report_and_plot(small_config, tmp_path):
     assert "lower bound (1 of 2 cells)" in res.output
     tuned = out / "small" / "tuned.parquet"
     df, meta = read_tuned(tuned)
-    assert meta["provenance"]["command"].startswith("fcomp tune") or meta["provenance"]["fcomp"]
+    from importlib import metadata
+
+    # (the command line is this process's, pytest's, under CliRunner: tests/test_sweep_control
+    # checks it on a real command)
+    assert meta["provenance"]["fcomp"] == metadata.version("fcomp")  # the installed fcomp
     assert {"git_commit", "date", "numba", "host"} <= set(meta["provenance"])
     res = runner.invoke(app, ["report", str(out)])
     assert res.exit_code == 0 and "tuned in [1, 100]" in res.output, res.output
