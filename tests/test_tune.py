@@ -228,11 +228,20 @@ def test_cli_tune_report_and_plot(small_config, tmp_path):
     assert res.exit_code == 0, res.output
     # the paper prints N = 100 in that cell; the fixture overrides it with N = 1
     assert "| 1st order Pade inverse, k=5 | 0.2 | 100 | 1 |" in res.output
-    # T_d = 0.1: the lowest grid point, N = 1, settles soonest: tuned to the lower bound
-    assert "| 1st order Pade inverse, k=5 | 0.1 | 100 | 100 | 1.959 | ≤1 |" in res.output
+    # T_d = 0.1: the lowest grid point, N = 1, settles soonest: tuned to the lower bound.
+    # The config's own value's settling time is that of the cell simulated directly.
+    from fcomp.experiment.config import single
+    from fcomp.sim.metrics import result_metrics
+    from fcomp.sim.simulate import simulate
+
+    params, conventions = single(small_config, {"observer.k": 5, "measurement.delay": 0.1},
+                                 case="pade1")
+    settle = result_metrics(simulate(params), conventions)["settling_time"]
+    assert f"| 1st order Pade inverse, k=5 | 0.1 | 100 | 100 | {settle:.3f} | ≤1 |" in res.output
     assert "lower bound (1 of 2 cells)" in res.output
     tuned = out / "small" / "tuned.parquet"
     df, meta = read_tuned(tuned)
+    assert df.loc[df["measurement.delay"] == 0.1, "config_objective"].item() == settle
     from importlib import metadata
 
     # (the command line is this process's, pytest's, under CliRunner: tests/test_sweep_control
