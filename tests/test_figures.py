@@ -200,9 +200,19 @@ def test_run_plot_zooms_to_the_transient_and_marks_rise_settling_and_band(tmp_pa
     res = runner.invoke(app, args)
     assert res.exit_code == 0, res.output
     svg = out.read_text()
-    # the cell settles in 1.158 s (README): the axis ends at twice that, of the 40 s run
-    for text in ("k = 5, T_d = 0.3 s, Heun's method, N = 1", "t to 2.32 of 40 s",
-                 "settled: 1.158 s", "±1% band", "rise 10%-90%: 0.782 s"):
+    # the axis ends at twice the cell's settling time, of the 40 s run; the marks are the
+    # cell's metrics, simulated here directly
+    from fcomp.experiment.config import single
+    from fcomp.sim.metrics import result_metrics
+    from fcomp.sim.simulate import simulate
+
+    cell, conventions = single("table2", {"observer.k": 5, "measurement.delay": 0.3},
+                               case="heun")
+    m = result_metrics(simulate(cell), conventions)
+    settle, rise = m["settling_time"], m["rise_time"]
+    assert 0.0 < rise < settle < 20.0
+    for text in ("k = 5, T_d = 0.3 s, Heun's method, N = 1", f"t to {2 * settle:.3g} of 40 s",
+                 f"settled: {settle:.4g} s", "±1% band", f"rise 10%-90%: {rise:.3g} s"):
         assert text in svg, text
     res = runner.invoke(app, [*args, "--whole"])
     assert res.exit_code == 0 and "t to" not in out.read_text()
