@@ -51,18 +51,20 @@ advanced by its exact exponential solution over each stage (as "rk4_lugre_exp"),
 stiffness of sigma0 = 1e5 sets no limit on the step; sgn(v) in it is a mode like the others.
 The log stays on its grid; the kernel also returns the number of switching instants.
 
-The kernel's pieces, compiled functions of their own (LLVM inlines them into the kernel):
-:func:`start` (the modes at
-t = 0), :func:`advance` (the segments of one grid step), :func:`trial` (one segment, ended
-at its earliest switching instant, which :func:`locate` finds), :func:`reach` (breakpoints
-and input edges), :func:`switch` (the new modes), :func:`held_inputs`, and
-:func:`rk4_segment` and :func:`evaluate` over :func:`rhs_modes` and :func:`measure_at`. They
-pass the kernel's state as tuples of scalars (see below) and its two work arrays, the
-delay line and the breakpoint queue, as addresses (fcomp.sim.jit.view), so that no call
-updates a reference count; the kernel itself allocates the arrays, and makes room in them
-(:func:`make_room`) when :func:`advance` says it needs some. The controller, the sensors,
-the state tuples, the log and the divergence check are fcomp.sim.loop's, shared with
-fcomp.sim.kernel; the laws are the blocks' (fcomp.sim.blocks).
+The kernel's pieces: :func:`start` (the modes at t = 0), :func:`advance` (the segments of
+one grid step), :func:`trial` (one segment, ended at its earliest switching instant, which
+:func:`locate` finds), :func:`reach` (breakpoints and input edges), :func:`switch` (the new
+modes), :func:`held_inputs`, and :func:`rk4_segment` and :func:`evaluate` over
+:func:`rhs_modes` and :func:`measure_at`. On the path of every grid step, :func:`trial` and
+:func:`reach` are inlined into :func:`advance`, and :func:`measured` and the end point's
+evaluation into :func:`rk4_segment`, at the IR level (a call of numba's with the state
+tuples costs about as much as a step's arithmetic); the others are compiled functions of
+their own. They pass the kernel's state as tuples of scalars (see below) and its two
+work arrays, the delay line and the breakpoint queue, as addresses (fcomp.sim.jit.view),
+so that no call updates a reference count; the kernel itself allocates the arrays, and
+makes room in them (:func:`make_room`) when :func:`advance` says it needs some. The
+controller, the sensors, the state tuples, the log and the divergence check are
+fcomp.sim.loop's, shared with fcomp.sim.kernel; the laws are the blocks' (fcomp.sim.blocks).
 """
 
 from __future__ import annotations
@@ -201,6 +203,12 @@ def rhs_modes(t, t_held, y, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc, d, s, q):
 
 @njit
 def measure_at(t, y, p, hh, line, init, nx, nv):
+    """:func:`measured`, called: for the pieces off the step's hot path."""
+    return measured(t, y, p, hh, line, init, nx, nv)
+
+
+@njit(inline=True)
+def measured(t, y, p, hh, line, init, nx, nv):
     """Delayed signals at time t from the delay line (eq. 18): (x_o, v_o, v_m and x_m2
     through the assumed delay, dv_o/dt; 0 without a delay, where rhs_modes takes the
     mass's own rate), and the line with its cursors moved. Before t = T_d the line holds
@@ -293,20 +301,23 @@ def rk4_segment(pt, t_b, modes, p, hh, line, init, nx, nv):
     Fc_m = 0.5 * (Fc_a + Fc_b)
     yt = stage(y, half, k1)
     zb = bristle_exact(p, y[ZB], k1[X], half, Fc_a) if bristle else yt[ZB]
-    m, line = measure_at(t + half, yt, p, hh, line, init, nx, nv)
+    m, line = measured(t + half, yt, p, hh, line, init, nx, nv)
     k2 = rhs_modes(t + half, t_held, yt, p, m[0], m[1], m[2], m[3], m[4], zb, Fc_m, d, s, q)[0]
     yt = stage(y, half, k2)
     zb = bristle_exact(p, y[ZB], k2[X], half, Fc_a) if bristle else yt[ZB]
     k3 = rhs_modes(t + half, t_held, yt, p, m[0], m[1], m[2], m[3], m[4], zb, Fc_m, d, s, q)[0]
     yt = stage(y, hseg, k3)
     zb = bristle_exact(p, y[ZB], k3[X], hseg, Fc_a) if bristle else yt[ZB]
-    m, line = measure_at(t + hseg, yt, p, hh, line, init, nx, nv)
+    m, line = measured(t + hseg, yt, p, hh, line, init, nx, nv)
     k4 = rhs_modes(t + hseg, t_held, yt, p, m[0], m[1], m[2], m[3], m[4], zb, Fc_b, d, s,
                    q)[0]
     y1 = rk4_update(y, hseg / 6.0, k1, k2, k3, k4)
     if bristle:
         y1 = with_bristle(y1, bristle_exact(p, y[ZB], (y1[X] - y[X]) / hseg, hseg, Fc_a))
-    return evaluate(t_b, t_held, y1, p, hh, line, init, nx, nv, Fc_b, d, s, q)
+    m, line = measured(t_b, y1, p, hh, line, init, nx, nv)  # evaluate(), inlined here
+    dy, sig, ev = rhs_modes(t_b, t_held, y1, p, m[0], m[1], m[2], m[3], m[4], y1[ZB], Fc_b, d,
+                            s, q)
+    return (t_b, y1, dy, sig, ev, (m[0], m[1], m[4]), Fc_b), line
 
 
 @njit
@@ -346,7 +357,7 @@ def locate(e, pa, pb, v_rest, modes, p, hh, line, init, nx, nv, tol_t):
     return hi, line
 
 
-@njit
+@njit(inline=True)
 def trial(pt, t_b, modes, p, hh, line, init, nx, nv, tol_t):
     """The next segment from the point pt towards t_b in pt's modes: one RK4 step, ended at
     the earliest switching instant inside it if an event function goes negative. Returns
@@ -410,7 +421,7 @@ def insert(b, queue, t_new, level, tol):
     return head, n + 1, cap
 
 
-@njit
+@njit(inline=True)
 def reach(p, bh, queue, inputs, t, hit, tol_t):
     """The breakpoints and input edges reached at t, and the breakpoints they and a switch
     (hit >= 0) propagate through each delay, MAX_LEVEL deep. Returns (whether anything was
@@ -654,17 +665,20 @@ def make_room(hist, bq, line, queue):
     if last - first + 1 >= cap:
         grown = np.empty((2 * cap, NHISTORY))
         for k in range(first, last + 1):
-            grown[k & (2 * cap - 1)] = hist[k & (cap - 1)]
+            for col in range(NHISTORY):
+                grown[k & (2 * cap - 1), col] = hist[k & (cap - 1), col]
         hist = grown
         line = (first, last, 2 * cap, c_true, c_model)
     head, n, qcap = queue
     if head + n + 2 > qcap:
         if n + 2 > qcap // 2:
             qcap *= 2
-        moved = np.full((qcap, 2), np.inf)
-        moved[:n] = bq[head:head + n]
+        moved = np.empty((qcap, 2))
+        for k in range(qcap):  # (element by element: cheaper to compile than slices)
+            moved[k, QUEUE_TIME] = bq[head + k, QUEUE_TIME] if k < n else np.inf
+            moved[k, QUEUE_LEVEL] = bq[head + k, QUEUE_LEVEL] if k < n else 0.0
         bq = moved
-        queue = (0, n, qcap)
+        queue = (np.int64(0), n, qcap)
     return hist, bq, line, queue
 
 

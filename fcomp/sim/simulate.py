@@ -148,8 +148,8 @@ def kernel_entry(p: SimParams):
 
 #: Seconds a kernel takes to compile, as make's install step measured them on the 2-core
 #: machine of docs/performance.md (python -m fcomp.sim.warm, an empty cache: "rk4_events
-#: 38 s, rk4 21 s", rounded up; the methods rk4 and rk4_lugre_exp share one kernel).
-COMPILE_ESTIMATE_S = {"rk4": 25.0, "rk4_lugre_exp": 25.0, "rk4_events": 40.0}
+#: 53 s, rk4 21 s", rounded up; the methods rk4 and rk4_lugre_exp share one kernel).
+COMPILE_ESTIMATE_S = {"rk4": 25.0, "rk4_lugre_exp": 25.0, "rk4_events": 55.0}
 
 
 def compile_message(method: str) -> str:
