@@ -1,39 +1,36 @@
-"""fcomp's numba kernel against the same loop written by hand in C (bench/c_loop/loop.c).
+"""fcomp's numba kernel against the same loop written by hand in C (bench/c_loop/).
 
     python bench/c_loop.py [--reps 7] [--steps 400000] [--opt -O3] [--march native]
                            [--state-loops] [--out bench/results/c_loop.json] [--asm]
 
-For each configuration below, three implementations of one plain-RK4 run:
+For each configuration below, up to five implementations of one plain-RK4 run:
 
 - fcomp: fcomp.sim.kernel.simulate_kernel, called directly on the packed parameters;
-- C specialised: loop.c compiled with the configuration's model choices as preprocessor
-  constants (-DFIX_FRICTION=... ), so that the branches on them fold away;
+- C fast (fast.c): written for speed from the paper's equations, one build per
+  configuration (its choices as -D constants): only the states it moves, the delay slots
+  found once a step and once for both delays, one finiteness test a step;
+- C fast, one exp: the same with the observer's g and g' from one exponential;
+- C specialised: loop.c, which follows the kernel function for function, compiled with the
+  configuration's model choices as preprocessor constants (-DFIX_FRICTION=... ), so that
+  the branches on them fold away;
 - C run-time: loop.c compiled once, reading the choices from the parameter struct and
-  branching on them as the numba kernel does.
+  branching on them as the numba kernel does (loop.c has linear delays only: a
+  configuration with Hermite delays runs fcomp and fast.c alone).
 
-Both C builds get the numbers from fcomp itself (fcomp.sim.packing.pack and initial_state), so
-the three start from the same bits; the logs are compared bit for bit (largest difference
+All C builds get the numbers from fcomp itself (fcomp.sim.packing.pack and initial_state),
+so all start from the same bits; the logs are compared bit for bit (largest difference
 reported if not). Timing: thread CPU time (time.thread_time_ns; waiting for a core on a
-shared machine is not counted) around each call, repetitions interleaved (fcomp, C
-specialised, C run-time, fcomp, ...), medians per step (and the minima, which vary less on
-a loaded machine). Prints markdown tables and writes the numbers as JSON.
+shared machine is not counted) around each call, repetitions interleaved, medians per step
+(and the minima, which vary less on a loaded machine). Prints markdown tables and writes
+the numbers as JSON.
 
 The C code is compiled with gcc, without fast-math and with -ffp-contract=off, into
 build/c_loop/ (git-ignored), together with fcomp_layout.h: the parameter struct, the
 state, log and delay-line indices and the registry codes, generated from fcomp.sim.packing
-and fcomp.model.registry so that the C side cannot drift from the kernel's layout. numba's LLVM
-fuses no multiply-add; gcc's default -ffp-contract=fast would, and its logs then differ
-from the second logged row on (by about 1e-13). --asm writes numba's assembly and LLVM IR
-and gcc's assembly of each build there and counts the FMA instructions in each.
-
-What the comparison showed when it was written (numba 0.68, gcc 12, Xeon with AVX-512):
-the logs are bit-identical; every measure() call (three per step) increments and
-decrements the reference counts of the kernel's two arrays, buf and init, because they are
-passed into a function numba inlines at the IR level and its reference-count pruning keeps
-the pairs: twelve out-of-line atomic calls per step, each of which also clobbers every
-vector register. (Since then the initial values live in the ring's last row, so measure()
-takes one array: half of those calls.) The rest of the gap to the specialised C is the branches on the model
-choices, which the run-time C build pays as well.
+and fcomp.model.registry so that the C side cannot drift from the kernel's layout. numba's
+LLVM fuses no multiply-add; gcc's default -ffp-contract=fast would, and its logs then
+differ from the second logged row on (by about 1e-13). --asm writes numba's assembly and
+LLVM IR and gcc's assembly of each build there and counts the FMA instructions in each.
 """
 
 from __future__ import annotations
@@ -308,11 +305,10 @@ def main() -> None:
         cp = c_params(kp)
         defines = {macro: int(getattr(kp, field)) for macro, field in SPECIALISED}
         spec = CLoop(build(defines, base_flags, a.asm))
-        fast = CLoop(build({m: int(getattr(kp, f)) for m, f in FAST_DEFINES}, base_flags,
-                           a.asm, FAST))
+        fixed = {m: int(getattr(kp, f)) for m, f in FAST_DEFINES}
+        fast = CLoop(build(fixed, base_flags, a.asm, FAST))
         fast.check(cp)
-        fast1 = CLoop(build({**{m: int(getattr(kp, f)) for m, f in FAST_DEFINES}, "ONE_EXP": 1},
-                            base_flags, a.asm, FAST))
+        fast1 = CLoop(build({**fixed, "ONE_EXP": 1}, base_flags, a.asm, FAST))
         runners = {"fcomp": lambda log, kp=kp, y0=y0: kernel.simulate_kernel(kp, y0, log,
                                                                              NO_STOP)}
         for impl, lib in (("c_fast", fast), ("c_fast1", fast1), ("c_spec", spec),

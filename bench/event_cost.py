@@ -37,7 +37,7 @@ CHILD = r"""
 import hashlib, json, sys, time
 from pathlib import Path
 from fcomp.experiment import config
-from fcomp.sim.simulate import kernel_call, make_params, stop_flag
+from fcomp.sim.simulate import kernel_call, stop_flag
 table, runs, reps, fixed = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 out = {"event_s": [], "fixed_s": [], "log": "", "steps": 0, "events": 0}
 cases = []

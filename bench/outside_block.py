@@ -9,8 +9,8 @@ call.
 
 If the loop were served from the cache, each law would add one entry, and every process
 after the first would load it. Measured here: every process adds an entry, so every process
-compiles the loop again. fcomp's kernels take 40-100 s to compile cold
-(docs/performance.md), so an outside law would cost that much in every command and in
+compiles the loop again. fcomp's kernels take tens of seconds to compile cold
+(docs/performance.md, section 4), so an outside law would cost that much in every command and in
 every worker.
 
     python bench/outside_block.py [--runs 3]

@@ -300,8 +300,9 @@ def render(res) -> str:
     L += ["## 1. The kernel", "",
           "Default parameters (Table 1, pade1 predictor, T_d = 0.1 s), h = 1e-5 s, "
           f"{res['kernel'][0]['steps']:,} steps per run, {res['reps']} runs each. The "
-          "committed golden logs (tests/golden/kernel_logs.npz, eight runs that use every "
-          "registered model choice) are reproduced bit for bit: "
+          "committed golden logs (tests/golden/kernel_logs.npz, runs that use every "
+          "registered model choice; tests/test_golden.py checks them on every change) were "
+          "reproduced bit for bit in this measurement: "
           f"{'yes' if res.get('golden_identical') else 'NO'}.", "",
           "| friction | fcomp ns/step (wall / CPU) | ms per simulated s at h = 1e-5 (CPU) |",
           "|---|---|---|"]
@@ -409,7 +410,8 @@ def c_loop_section() -> list[str]:
     d = _bench_result("c_loop.json")
     if d is None:
         return []
-    impls = ("c_fast", "c_fast1", "c_spec", "c_runtime")
+    from c_loop import C_IMPLS as impls, NAMES  # (bench/ is on sys.path)
+
     L = ["### The kernel against hand-written C loops", "",
          f"From `python bench/c_loop.py` (bench/results/c_loop.json, {d['date']}, medians of "
          f"{d['reps']} interleaved repetitions of {d['steps']:,} plain-RK4 steps, thread CPU "
@@ -419,7 +421,8 @@ def c_loop_section() -> list[str]:
          "once per step and once for both delays, and one finiteness test of the state per "
          "step. *C fast, one exp* also takes the observer's g and g' from one exponential "
          "(tanh from the exp of ln cosh): one libm call less per right-hand side, and logs "
-         "that differ from fcomp's by rounding (largest difference below). "
+         "that differ from fcomp's by rounding (largest difference below); on the Table 2 "
+         "and Table 3 settings it is nonetheless slower, for a reason not found. "
          "*C specialised* and *C run-time* (bench/c_loop/loop.c) follow fcomp's kernel "
          "function for function, with the model choices as preprocessor constants or "
          "branched on at run time (linear delays only). Every log is compared with fcomp's "
@@ -430,9 +433,7 @@ def c_loop_section() -> list[str]:
     for c in d["configurations"]:
         m = c["median_ns_per_step"]
         logs = c.get("logs", {})
-        names = {"c_fast": "C fast", "c_fast1": "one exp", "c_spec": "C specialised",
-                 "c_runtime": "C run-time"}
-        differ = [f"{names.get(i, i)} by up to {v.get('max_abs_diff', 0):.1e}"
+        differ = [f"{NAMES.get(i, i)} by up to {v.get('max_abs_diff', 0):.1e}"
                   for i, v in logs.items() if not v.get("identical")]
         same = "bit-identical" + (" but " + ", ".join(differ) if differ else "")
         ns = " | ".join(f"{m[i]:.0f}" if i in m else "-" for i in impls)

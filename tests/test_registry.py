@@ -65,7 +65,6 @@ def test_the_declarations_give_the_registries():
     serves), and each declaration's parameters are fields of its section of SimParams (a
     misspelt name would make relevance mark a parameter unused that the model reads)."""
     from fcomp.model import friction_models, variants
-    from fcomp.model.params import SimParams
 
     declared = {"friction.model": friction_models.MODELS, "observer.g": variants.G_FUNCTIONS,
                 "observer.sign": variants.SIGNS, "predictor.name": variants.PREDICTORS,

@@ -46,7 +46,7 @@ choice): the release of a projected estimate is decided by the rate of v_o, whic
 interpolation makes jump at every sample.
 
 What is not located: measurement noise and quantization (applied per grid step, as by
-rk4), and a pair of roots of one event function inside one step. LuGre's bristle state is
+rk4), and a pair of roots of one event function inside one step. A bristle model's state is
 advanced by its exact exponential solution over each stage (as "rk4_lugre_exp"), so the
 stiffness of sigma0 = 1e5 sets no limit on the step; sgn(v) in it is a mode like the others.
 The log stays on its grid; the kernel also returns the number of switching instants.
@@ -77,7 +77,7 @@ from fcomp.model.registry import DELAY_INTERP, STATUS
 from fcomp.sim.blocks.delay import (H_LEFT, H_MODE, H_RIGHT, H_TIME, H_VALUE, NHISTORY,
                                     history_at, history_locate, history_value)
 from fcomp.sim.blocks.friction import (bristle_exact, can_stick, has_bristle, held_level,
-                                       mode_friction, static_level)
+                                       mode_friction, sgn as sign, static_level)
 from fcomp.sim.blocks.observer import (DEADBAND, SGN, TANH, compensation_estimate,
                                        compensation_sign, g_prime, g_value, observer_rate,
                                        raw_estimate)
@@ -85,9 +85,8 @@ from fcomp.sim.blocks.predictor import (EXACT, NONE as NONE_PREDICTOR, predict_v
                                         predictor_rate)
 from fcomp.sim.blocks.reference import next_edge
 from fcomp.sim.jit import address, njit, view
-from fcomp.sim.kernel import B_V, B_VMV, B_X, B_XM2
-from fcomp.sim.loop import (DIVERGED, INTERRUPTED, OK, STOP_MASK, at_rest, controller,
-                            diverged, log_row, observed, rk4_update, sign, stage, state_of,
+from fcomp.sim.loop import (B_V, B_VMV, B_X, B_XM2, DIVERGED, INTERRUPTED, OK, STOP_MASK, at_rest, controller,
+                            diverged, log_row, observed, rk4_update, stage, state_of,
                             with_bristle, with_observer)
 from fcomp.sim.packing import V, VMV, W0, W1, W2, W3, WH, X, XM2, ZB, ZO
 
@@ -128,20 +127,22 @@ def sign_follows_mass(p):
 
 
 @njit(inline=True)
+def sign_is_direction(p):
+    """Whether s is the mass's own direction mode d (the exact predictor, printed sgn)."""
+    return sign_follows_mass(p) and p.predictor_name == EXACT
+
+
+@njit(inline=True)
 def event_q(p, q, a_raw, z_rate, gp_rate):
     """The projection's event function in mode q (see the module's docstring); gp_rate()
     is g'(v_hat) dv_hat/dt, wanted on a bound of the projection only."""
-    if p.comp_clip:  # the compensation's estimate: a_hat, or clipped while a_hat is beyond
-        if q == FREE:
-            return min(a_raw, p.observer_a_max - a_raw) + A_TOL * (1.0 + p.observer_a_max)
-        if q == LOWER:
-            return -a_raw
-        return a_raw - p.observer_a_max
-    if not p.projection:
+    if not (p.comp_clip or p.projection):
         return 1.0
     if q == FREE:  # (a bound counts as reached a few ulps beyond it, so that the z set on a
         # bound at a release does not read as already beyond it)
         return min(a_raw, p.observer_a_max - a_raw) + A_TOL * (1.0 + p.observer_a_max)
+    if p.comp_clip:  # the compensation's estimate, clipped while a_hat is beyond its bound
+        return -a_raw if q == LOWER else a_raw - p.observer_a_max
     rate = z_rate - gp_rate  # d a_hat/dt of the free law: dz/dt - g'(v_hat) dv_hat/dt
     return -rate if q == LOWER else rate
 
@@ -422,11 +423,10 @@ def insert(b, queue, t_new, level, tol):
 
 
 @njit(inline=True)
-def reach(p, bh, queue, inputs, t, hit, tol_t):
+def reach(p, b, queue, inputs, t, hit, tol_t):
     """The breakpoints and input edges reached at t, and the breakpoints they and a switch
-    (hit >= 0) propagate through each delay, MAX_LEVEL deep. Returns (whether anything was
-    reached, the queue, the inputs)."""
-    b = view(bh, queue[2], 2)
+    (hit >= 0) propagate through each delay, MAX_LEVEL deep; b is the queue's array.
+    Returns (whether anything was reached, the queue, the inputs)."""
     head, n, cap = queue
     t_edge, t_fc = inputs
     reached = hit >= 0
@@ -473,7 +473,7 @@ def switch(p, hit, pt, modes, hints):
     (y, d, s, q)."""
     d, s, q, _ = modes
     y, sig, Fc = pt[1], pt[3], pt[6]
-    exact = sign_follows_mass(p) and p.predictor_name == EXACT
+    exact = sign_is_direction(p)
     if hit == 0:  # the plant's mode
         u_now = sig[2]
         if can_stick(p.friction_model) and d != 0.0:  # the mass stops: v = 0 exactly
@@ -556,10 +556,11 @@ def has_room(line, queue):
 
 
 @njit
-def held_inputs(t, t_end, modes, pt, p, hh, bh, line, queue, inputs, init, nx, nv):
+def held_inputs(t_end, modes, pt, p, hh, bh, line, queue, inputs, init, nx, nv):
     """After a breakpoint, an edge or a switch at t: the next segment's held inputs (read
     at its middle), the mode d from the newest sample on, s of the delayed sign, and the
     point evaluated again there (its slopes from the right). Returns (pt, modes, line)."""
+    t = pt[0]
     d, s, q, _ = modes
     h = view(hh, line[2], NHISTORY)
     b = view(bh, queue[2], 2)
@@ -567,7 +568,7 @@ def held_inputs(t, t_end, modes, pt, p, hh, bh, line, queue, inputs, init, nx, n
     t_held = 0.5 * (t + t_next) if t_next > t else t
     Fc = held_level(p, t, t_held)
     h[line[1] & (line[2] - 1), H_MODE] = d  # the mode from here on, after the switch
-    if sign_follows_mass(p) and p.predictor_name != EXACT:  # s = sgn(v_o) = the
+    if sign_follows_mass(p) and not sign_is_direction(p):  # s = sgn(v_o) = the
         # direction of the mass T_d ago
         s = delayed_direction(h, line, t_held - delays_of(p)[0], init[B_V])
     pt, line = evaluate(t, t_held, pt[1], p, hh, line, init, nx, nv, Fc, d, s, q)
@@ -585,11 +586,12 @@ def advance(t_end, pt, modes, p, hh, bh, line, queue, inputs, counts, init, nx, 
     so far, of them in this grid step)."""
     tol_t = time_tolerance(p)
     keep = p.solver_step + max(delays_of(p))  # how far back the delay line must reach
+    h = view(hh, line[2], NHISTORY)  # (the capacities change only in make_room, outside)
+    b = view(bh, queue[2], 2)
     while pt[0] < t_end:
         if not has_room(line, queue):
             return ROOM, pt, modes, line, queue, inputs, counts
-        h = view(hh, line[2], NHISTORY)
-        t_b = next_stop(t_end, view(bh, queue[2], 2), queue, inputs)
+        t_b = next_stop(t_end, b, queue, inputs)
         pb, hit, hints, line = trial(pt, t_b, modes, p, hh, line, init, nx, nv, tol_t)
         first, last, cap = line[0], line[1], line[2]
         if pb[0] > pt[0]:  # accept the segment: its end is a sample (slopes from the left)
@@ -601,7 +603,7 @@ def advance(t_end, pt, modes, p, hh, bh, line, queue, inputs, counts, init, nx, 
             line = (first, last, cap, line[3], line[4])
         if modes[2] != FREE and p.projection:  # on a bound, z is slaved: z = bound + g(v_hat)
             pt = with_state(pt, with_observer(pt[1], bound_z(p, modes[2], pt[3][4])))
-        reached, queue, inputs = reach(p, bh, queue, inputs, pt[0], hit, tol_t)
+        reached, queue, inputs = reach(p, b, queue, inputs, pt[0], hit, tol_t)
         if hit >= 0:  # the switch
             counts = (counts[0] + 1, counts[1] + 1)
             if counts[1] > MAX_EVENTS_PER_STEP:
@@ -610,8 +612,8 @@ def advance(t_end, pt, modes, p, hh, bh, line, queue, inputs, counts, init, nx, 
             pt = with_state(pt, y)
             modes = (d, s, q, modes[3])
         if reached:
-            pt, modes, line = held_inputs(pt[0], t_end, modes, pt, p, hh, bh, line, queue,
-                                          inputs, init, nx, nv)
+            pt, modes, line = held_inputs(t_end, modes, pt, p, hh, bh, line, queue, inputs,
+                                          init, nx, nv)
     return OK, pt, modes, line, queue, inputs, counts
 
 
@@ -641,8 +643,7 @@ def start(p, y0, hh, bh, line, queue, init, nx, nv):
             d = 0.0 if abs(sig[2]) <= static_level(p, Fc) else sign(sig[2])
         else:
             d = sign(pt[2][V])
-    s = d if (sign_follows_mass(p) and p.predictor_name == EXACT) else compensation_sign(
-        p, sig[4])
+    s = d if sign_is_direction(p) else compensation_sign(p, sig[4])
     if p.projection and (sig[5] <= 0.0 or sig[5] >= p.observer_a_max):
         q = LOWER if sig[5] <= 0.0 else UPPER
         y = with_observer(y, bound_z(p, q, sig[4]))
@@ -721,8 +722,7 @@ def simulate_events_kernel(p, y0, log, stop):
                                 pt[6], d, s, q)
         if until_log == 0:
             until_log = p.log_every
-            log_row(log, rows, pt[0], pt[1], pt[5][0], pt[5][1], pt[3],
-                    held_level(p, pt[0], modes[3]), p.plant_M)
+            log_row(log, rows, pt[0], pt[1], pt[5][0], pt[5][1], pt[3], pt[6], p.plant_M)
             rows += 1
         until_log -= 1
         if i == p.n_steps:

@@ -30,13 +30,13 @@ from fcomp.sim.blocks.observer import (compensation_estimate, compensation_sign,
                                        observer_rate, projected_z)
 from fcomp.sim.blocks.predictor import predict_velocity
 from fcomp.sim.jit import njit
-from fcomp.sim.loop import (DIVERGED, INTERRUPTED, OK, STOP_MASK, controller, diverged,
-                            log_row, observed, rk4_update, stage, state_of, with_bristle,
-                            with_observer)
-from fcomp.sim.packing import (DELAYED, NDELAYED, V, VMV, W0, W1, W2, W3, WH, X, XM2, ZB, ZO)
+from fcomp.sim.loop import (B_V, B_VMV, B_X, B_XM2, DIVERGED, INTERRUPTED, OK, STOP_MASK,
+                            controller, diverged, log_row, observed, rk4_update, stage,
+                            state_of, with_bristle, with_observer)
+from fcomp.sim.packing import (NDELAYED, V, VMV, W0, W1, W2, W3, WH, X, XM2, ZB, ZO)
 
-# columns of the delay-line buffer: the delayed signals, then their time derivatives
-B_X, B_V, B_VMV, B_XM2 = (DELAYED.index(n) for n in ("x", "v", "v_m", "x_m2"))
+# columns of the delay-line buffer: the delayed signals (B_X, ... of fcomp.sim.loop), then
+# their time derivatives
 NBUF = NDELAYED
 EXP_BRISTLE = METHOD["rk4_lugre_exp"]
 
@@ -134,14 +134,12 @@ def simulate_kernel(p, y0, log, stop):
     half = 0.5 * h
     dh = p.delay_steps
     dhm = p.assumed_delay_steps
+    h6 = h / 6.0
     size = p.ring_size
     exp_bristle = p.solver_method == EXP_BRISTLE and has_bristle(p.friction_model)
     # per slot: the DELAYED signals, then their derivatives; then a row of initial values
     buf = np.zeros((size + 1, 2 * NBUF))
-    buf[size, B_X] = y0[X]
-    buf[size, B_V] = y0[V]
-    buf[size, B_VMV] = y0[VMV]
-    buf[size, B_XM2] = y0[XM2]
+    push(buf, size, y0)
     y = state_of(y0)
     noisy = p.measurement_noise_x > 0.0 or p.measurement_noise_v > 0.0
     if noisy:
@@ -196,7 +194,7 @@ def simulate_kernel(p, y0, log, stop):
         zb = bristle_exact(p, y[ZB], k3[X], h, Fc) if exp_bristle else yt[ZB]
         x_o, v_o, vmd, xmd = measure(buf, i + 1.0 - dh, i + 1.0 - dhm, i, s, yt, p, nx, nv)
         k4 = rhs(t + h, t, yt, p, x_o, v_o, vmd, xmd, zb)[0]
-        y1 = rk4_update(y, h / 6.0, k1, k2, k3, k4)
+        y1 = rk4_update(y, h6, k1, k2, k3, k4)
         if exp_bristle:  # z_d by its exact solution at the step's mean velocity, not by RK4
             y1 = with_bristle(y1, bristle_exact(p, y[ZB], (y1[X] - y[X]) / h, h, Fc))
         y = y1

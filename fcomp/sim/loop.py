@@ -15,7 +15,7 @@ from fcomp.model.registry import CONTROLLER, STATUS
 from fcomp.sim.blocks.reference import reference_filter_rate, reference_signal
 from fcomp.sim.blocks.smith import smith_position, smith_velocity, velocity_model_rate
 from fcomp.sim.jit import njit
-from fcomp.sim.packing import IMP, IP, IV, NSTATE, RF, V, VMP, VMV, X, XM1
+from fcomp.sim.packing import DELAYED, IMP, IP, IV, NSTATE, RF, V, VMP, VMV, X, XM1, ZB, ZO
 
 OPEN_LOOP = CONTROLLER["open_loop"]
 OK, DIVERGED, INTERRUPTED = STATUS["ok"], STATUS["diverged"], STATUS["interrupted"]
@@ -23,7 +23,10 @@ OK, DIVERGED, INTERRUPTED = STATUS["ok"], STATUS["diverged"], STATUS["interrupte
 #: 4096 steps: about 1 ms of rk4, 8 ms of rk4_events.
 STOP_MASK = 4095
 
-assert (X, V) == (0, 1) and NSTATE == 17  # the tuple helpers below spell these out
+#: Columns of the delayed signals in both delay lines (fcomp.sim.packing.DELAYED).
+B_X, B_V, B_VMV, B_XM2 = (DELAYED.index(n) for n in ("x", "v", "v_m", "x_m2"))
+
+assert (X, V, ZB, ZO) == (0, 1, 2, 11) and NSTATE == 17  # the tuple helpers spell these out
 
 
 @njit(inline=True)
@@ -67,12 +70,6 @@ def observed(p, x_o, v_o):
     if qv > 0.0:
         v_o = qv * math.floor(v_o / qv + 0.5)
     return x_o, v_o
-
-
-@njit(inline=True)
-def sign(x):
-    """sgn(x), with sgn(0) = 0."""
-    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
 @njit(inline=True)

@@ -177,7 +177,8 @@ def can_stick(code: int) -> bool:
 
 @njit(inline=True)
 def has_bristle(code: int) -> bool:
-    """Whether a friction model carries the bristle state z_d (LuGre, eq. 68)."""
+    """Whether a friction model carries the bristle state z_d (LuGre, eq. 68; Dahl): its
+    declaration's ``bristle`` (fcomp.model.friction_models)."""
     return (BRISTLE >> code) & 1 == 1
 
 
