@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from fcomp import simulate
+from fcomp.model.friction import MODELS
 
 OUT = Path(__file__).resolve().parents[1] / "tests" / "golden" / "kernel_logs.npz"
 TABLE2 = {"controller.Kp": 4.0, "controller.Kv": 20.0, "reference.filter": False,
@@ -78,13 +79,6 @@ CONFIGS = {
                             "predictor.name": "heun", "observer.sign": "tanh",
                             "observer.sign_eps": 1e-2, "solver.method": "rk4_events",
                             "solver.step": 1e-3, "solver.horizon": 2.0},
-    # Dahl's model, under the exact bristle step and the event method
-    "dahl_exp_pade1": {**TABLE2, "friction.model": "dahl", "predictor.name": "pade1",
-                       "solver.method": "rk4_lugre_exp", "solver.step": 5e-4,
-                       "solver.horizon": 2.0},
-    "events_dahl_euler": {**TABLE2, "friction.model": "dahl", "predictor.name": "euler",
-                          "measurement.delay": 0.2, "solver.method": "rk4_events",
-                          "solver.step": 2.5e-4, "solver.horizon": 2.0},
     # no feedback: the reference is the applied force (5 N > Fc, the mass breaks away)
     "open_loop_coulomb": {"friction.model": "coulomb", "controller.form": "open_loop",
                           "reference.amplitude": 5.0, "solver.horizon": 1.0,
@@ -94,6 +88,20 @@ CONFIGS = {
                          "solver.method": "rk4_events", "solver.step": 1e-3,
                          "solver.horizon": 2.0, "solver.log_interval": 0.005},
 }
+
+#: Every friction model that no case above names runs in two more: the fixed-step method
+#: (with the exact bristle step if it has a bristle state) and the event method, so that a
+#: model added in its own module (fcomp.model.friction) gets golden logs by regenerating.
+for _m in MODELS:
+    if not any(over.get("friction.model", "coulomb") == _m.name for over in CONFIGS.values()):
+        CONFIGS[f"{_m.name}_{'exp' if _m.bristle else 'rk4'}_pade1"] = {
+            **TABLE2, "friction.model": _m.name, "predictor.name": "pade1",
+            "solver.method": "rk4_lugre_exp" if _m.bristle else "rk4", "solver.step": 5e-4,
+            "solver.horizon": 2.0}
+        CONFIGS[f"events_{_m.name}_euler"] = {
+            **TABLE2, "friction.model": _m.name, "predictor.name": "euler",
+            "measurement.delay": 0.2, "solver.method": "rk4_events", "solver.step": 2.5e-4,
+            "solver.horizon": 2.0}
 
 
 def main() -> None:

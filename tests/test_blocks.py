@@ -15,6 +15,7 @@ steady-state response of the transfer function written below from the paper's fo
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,6 +24,7 @@ from hypothesis import strategies as st
 from scipy import integrate, signal
 
 from fcomp import make_params, simulate
+from fcomp.model.friction import lugre, stick_slip
 from fcomp.sim.blocks import delay, friction, observer, predictor, reference
 from fcomp.sim.packing import pack
 from fcomp.model.registry import DELAY_INTERP, FRICTION, G_FUNCTION, PREDICTOR, REFERENCE
@@ -279,38 +281,44 @@ FC, FS, VS = 4.0, 4.7, 1e-3
 
 
 def test_stribeck_curve_eq70():
-    assert friction.stribeck(0.0, FC, FS, VS) == FS  # break-away level at rest
-    assert friction.stribeck(VS, FC, FS, VS) == pytest.approx(FC + (FS - FC) / math.e)
-    assert friction.stribeck(-VS, FC, FS, VS) == pytest.approx(FC + (FS - FC) / math.e)
+    assert lugre.stribeck(0.0, FC, FS, VS) == FS  # break-away level at rest
+    assert lugre.stribeck(VS, FC, FS, VS) == pytest.approx(FC + (FS - FC) / math.e)
+    assert lugre.stribeck(-VS, FC, FS, VS) == pytest.approx(FC + (FS - FC) / math.e)
     for v in (30 * VS, -30 * VS, 1.0):  # v >> v_s: Coulomb level
-        assert friction.stribeck(v, FC, FS, VS) == pytest.approx(FC, abs=1e-12)
+        assert lugre.stribeck(v, FC, FS, VS) == pytest.approx(FC, abs=1e-12)
     # eq. (71) at rest: h(0) sgn(0) = 0; far from rest: (Fc) sgn(v) + Fv v
-    assert friction.lugre_steady_force(0.0, FC, FS, VS, 0.4) == 0.0
-    assert friction.lugre_steady_force(-0.5, FC, FS, VS, 0.4) == pytest.approx(-FC - 0.2)
+    assert lugre.steady_force(0.0, FC, FS, VS, 0.4) == 0.0
+    assert lugre.steady_force(-0.5, FC, FS, VS, 0.4) == pytest.approx(-FC - 0.2)
 
 
-def _friction_oracle(name, v, u, z, Fc, Fs, Fv, v_s, sigma0, sigma1, band):
-    """(F, dz_d/dt) of each friction model, written from the paper's equations (and from
-    Dahl's, which the paper does not use)."""
-    sgn = float(np.sign(v))
-    if name == "none":
-        return 0.0, 0.0
-    if name == "coulomb":  # eq. (2): Fc sgn(v), sgn(0) = 0
-        return Fc * sgn, 0.0
-    if name == "coulomb_viscous":  # Fc sgn(v) + Fv v
-        return Fc * sgn + Fv * v, 0.0
-    if name == "lugre":  # eqs. (68)-(70)
-        hv = Fc + (Fs - Fc) * math.exp(-((v / v_s) ** 2))
-        zdot = v - sigma0 * abs(v) / hv * z
-        return sigma0 * z + sigma1 * zdot + Fv * v, zdot
-    if name == "stick_slip":  # Karnopp: inside the band, balance u up to Fs
-        return (min(max(u, -Fs), Fs) if abs(v) < band else Fc * sgn), 0.0
-    if name == "dahl":  # Dahl (1968): dz/dt = v - sigma0 |v| z / Fc, F = sigma0 z
-        return sigma0 * z, v - sigma0 * abs(v) * z / Fc
-    raise KeyError(name)
+def _lugre(v, u, z, Fc, Fs, Fv, v_s, sigma0, sigma1, band):  # eqs. (68)-(70)
+    hv = Fc + (Fs - Fc) * math.exp(-((v / v_s) ** 2))
+    zdot = v - sigma0 * abs(v) / hv * z
+    return sigma0 * z + sigma1 * zdot + Fv * v, zdot
 
 
-@pytest.mark.parametrize("name", list(FRICTION))
+#: (F, dz_d/dt) of the paper's friction models and their variants, written from the
+#: paper's equations; a model outside the paper is checked against its own equation in its
+#: own test file (tests/test_dahl.py)
+_ORACLES = {
+    "none": lambda v, u, z, Fc, Fs, Fv, *_: (0.0, 0.0),
+    "coulomb": lambda v, u, z, Fc, *_: (Fc * float(np.sign(v)), 0.0),  # eq. (2), sgn(0) = 0
+    "coulomb_viscous": lambda v, u, z, Fc, Fs, Fv, *_: (Fc * float(np.sign(v)) + Fv * v, 0.0),
+    "lugre": _lugre,
+    # Karnopp: inside the band, balance u up to Fs
+    "stick_slip": lambda v, u, z, Fc, Fs, Fv, v_s, sigma0, sigma1, band: (
+        (min(max(u, -Fs), Fs) if abs(v) < band else Fc * float(np.sign(v))), 0.0),
+}
+
+
+def test_every_friction_model_has_an_oracle():
+    """A registered model is checked against its equation here or in tests/test_<name>.py."""
+    own = {name for name in FRICTION
+           if (Path(__file__).parent / f"test_{name}.py").is_file()}
+    assert set(FRICTION) == set(_ORACLES) | own, set(FRICTION) - set(_ORACLES) - own
+
+
+@pytest.mark.parametrize("name", sorted(_ORACLES))
 @pytest.mark.parametrize("v, u, z", [(0.0, 2.0, 0.0), (5e-5, -4.6, 1e-6), (0.0, 10.0, -3e-5),
                                      (2e-3, 2.0, 3e-5), (-0.3, 10.0, -4e-5)])
 def test_friction_force_of_every_model_is_its_equation(name, v, u, z):
@@ -320,8 +328,8 @@ def test_friction_force_of_every_model_is_its_equation(name, v, u, z):
     for t in (0.2, 0.7):  # Fc(t) = 4 + 0.5 t, plus 1 after 0.5 s
         Fc = 4.0 + 0.5 * t + (1.0 if t >= 0.5 else 0.0)
         F, zdot = friction.friction_force(p, t, v, u, z)
-        exp_F, exp_zdot = _friction_oracle(name, v, u, z, Fc, 4.7, 0.4, 1e-3, 1e5,
-                                           math.sqrt(1e5), 1e-4)
+        exp_F, exp_zdot = _ORACLES[name](v, u, z, Fc, 4.7, 0.4, 1e-3, 1e5, math.sqrt(1e5),
+                                         1e-4)
         assert F == pytest.approx(exp_F, rel=1e-12, abs=1e-12)
         assert zdot == pytest.approx(exp_zdot, rel=1e-12, abs=1e-15)
 
@@ -332,7 +340,7 @@ def test_lugre_exact_bristle_step_solves_eq68_at_held_velocity():
     for v, z0, tau in ((2e-3, 0.0, 1e-3), (-0.1, 3e-5, 5e-4), (1e-5, -2e-5, 2e-3)):
         got = friction.bristle_exact(p, z0, v, tau, 4.0)
         sol = integrate.solve_ivp(
-            lambda t, z: [friction.lugre_zdot.py_func(v, z[0], 4.0, 4.7, 1e-3, 1e5)],
+            lambda t, z: [lugre.zdot(v, z[0], 4.0, 4.7, 1e-3, 1e5)],
             (0, tau), [z0], method="Radau", rtol=1e-11, atol=1e-15)
         assert got == pytest.approx(sol.y[0, -1], rel=1e-7, abs=1e-13)
     assert friction.bristle_exact(p, 1e-6, 0.0, 1e-3, 4.0) == 1e-6  # at rest: z holds
@@ -352,7 +360,9 @@ def test_sgn_and_coulomb_at_zero():
     (-0.3, 10.0, -FC),
 ])
 def test_karnopp_stick_and_slip(v, u, expected):
-    F = friction.karnopp_force(v, u, FC, FS, 1e-4)
+    kp = pack(make_params({"friction.model": "stick_slip", "friction.Fc": FC,
+                           "friction.Fs": FS, "friction.stick_band": 1e-4}))
+    F, _ = stick_slip.force(kp, FC, v, u, 0.0)
     assert F == pytest.approx(expected, rel=1e-15)
     if abs(v) < 1e-4 and abs(u) <= FS:
         assert u - F == 0.0  # no net force: the mass stays stuck
@@ -466,7 +476,5 @@ def test_every_registered_variant_has_an_oracle():
     for name in PREDICTORS:
         H_paper(name, 0.1, 100.0, 1j)
     assert set(DELAY_ORACLES) == set(DELAY_INTERP)
-    for name in FRICTION:
-        _friction_oracle(name, 0.1, 0.0, 0.0, 4.0, 4.7, 0.4, 1e-3, 1e5, 300.0, 1e-4)
     for kind in REFERENCE:
         _reference_oracle(kind, 1.0)

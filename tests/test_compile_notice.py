@@ -143,5 +143,6 @@ def test_the_digest_covers_every_module_the_kernels_compile_from():
     imported = {n for m in compiled for n in graph.find_modules_directly_imported_by(m)}
     package = Path(jit.__file__).resolve().parents[1]
     digested = {p.relative_to(package.parent).with_suffix("").as_posix().replace("/", ".")
+                .removesuffix(".__init__")  # a package is its __init__.py
                 for pattern in jit.KERNEL_SOURCES for p in package.glob(pattern)}
     assert (compiled | imported) - {"fcomp.model.params", "fcomp.sim.blocks"} <= digested

@@ -9,7 +9,7 @@ import pytest
 from scipy import integrate, signal
 
 from fcomp import ParameterError, make_params, simulate
-from fcomp.sim.blocks.friction import lugre_force, lugre_steady_force, lugre_zdot
+from fcomp.model.friction import lugre
 
 NO_FRICTION = {"friction.model": "none", "observer.compensation": False}
 
@@ -106,12 +106,12 @@ def test_lugre_at_constant_velocity_gives_eq71():
     """Block: integrate eq. (68) at fixed v to steady state; force equals eq. (71)."""
     par = dict(Fc=4.0, Fs=4.7, v_s=1e-3, sigma0=1e5)
     for v in (-0.02, -1e-3, 5e-4, 2e-3, 0.3):
-        sol = integrate.solve_ivp(lambda t, z: [lugre_zdot.py_func(v, z[0], **par)],
+        sol = integrate.solve_ivp(lambda t, z: [lugre.zdot(v, z[0], **par)],
                                   (0, 5.0), [0.0], method="LSODA", rtol=1e-10, atol=1e-14)
         z = sol.y[0, -1]
-        zdot = lugre_zdot.py_func(v, z, **par)
-        F = lugre_force.py_func(v, z, zdot, 1e5, np.sqrt(1e5), 0.4)
-        assert F == pytest.approx(lugre_steady_force(v, 4.0, 4.7, 1e-3, 0.4), rel=1e-6)
+        zdot = lugre.zdot(v, z, **par)
+        F = 1e5 * z + np.sqrt(1e5) * zdot + 0.4 * v  # eq. (69)
+        assert F == pytest.approx(lugre.steady_force(v, 4.0, 4.7, 1e-3, 0.4), rel=1e-6)
 
 
 def test_lugre_closed_loop_force_on_a_ramp_is_eq71():
@@ -121,7 +121,7 @@ def test_lugre_closed_loop_force_on_a_ramp_is_eq71():
                   "reference.filter": False, "controller.form": "ramp",
                   "solver.step": 1e-5, "solver.horizon": 4.0})
     assert r["v"][-1] == pytest.approx(slope, rel=1e-4)
-    assert r["F"][-1] == pytest.approx(lugre_steady_force(slope, 4.0, 4.7, 1e-3, 0.4), rel=1e-4)
+    assert r["F"][-1] == pytest.approx(lugre.steady_force(slope, 4.0, 4.7, 1e-3, 0.4), rel=1e-4)
 
 
 @pytest.mark.parametrize(

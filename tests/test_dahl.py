@@ -1,4 +1,4 @@
-"""Dahl's friction model (fcomp.sim.blocks.friction, declared in fcomp.model.friction_models):
+"""Dahl's friction model (fcomp.sim.blocks.friction, declared in fcomp.model.friction):
 dz/dt = v - sigma0 |v| z / Fc, F = sigma0 z (Dahl 1968; Canudas de Wit et al. 1995, sec. II).
 
 Oracles: the law written again from that equation; the closed form of z in the distance

@@ -408,3 +408,12 @@ def test_performance_md_is_rendered_from_the_bench_results():
     spec.loader.exec_module(bench_run)
     res = json.loads((ROOT / "bench" / "results" / "bench.json").read_text())
     assert bench_run.render(res) == (ROOT / "docs" / "performance.md").read_text()
+
+
+def test_model_md_shows_dahls_module_as_it_is():
+    """docs/model.md's example of a friction model is fcomp/model/friction/dahl.py, after its
+    docstring, so that the page cannot drift from the module it shows."""
+    section = (ROOT / "docs" / "model.md").read_text().split("## Adding a friction model")[1]
+    shown = next(m.group(2) for m in FENCE.finditer(section) if "FrictionModel(" in m.group(2))
+    module = (ROOT / "fcomp" / "model" / "friction" / "dahl.py").read_text()
+    assert shown.strip() == module.split('"""', 2)[2].strip()

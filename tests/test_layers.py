@@ -110,12 +110,12 @@ def test_readme_layout_names_every_module():
     missing = []
     for path in sorted((ROOT / "fcomp").rglob("*.py")):
         rel = path.relative_to(ROOT)
-        if rel.name in ("__init__.py", "__main__.py") or "blocks" in rel.parts:
-            continue  # blocks/ is named as a folder, its files in its line
+        if rel.name in ("__init__.py", "__main__.py"):
+            continue
         if len(rel.parts) == 2:
             ok = f"{rel.as_posix()}" in named
-        else:
-            ok = path.stem in named.get(f"fcomp/{rel.parts[1]}/", set())
+        else:  # a module of a sub-package, or a folder in it (blocks/, friction/)
+            ok = rel.parts[2].removesuffix(".py") in named.get(f"fcomp/{rel.parts[1]}/", set())
         if not ok:
             missing.append(rel.as_posix())
     assert missing == []

@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pytest
 
-from fcomp.model.friction_models import MODELS as FRICTION_MODELS
+from fcomp.model.friction import MODELS as FRICTION_MODELS
 from fcomp.model.params import make_params
 from fcomp.model.registry import CHOICES, FRICTION, METHOD
 from fcomp.model.relevance import STICKING_MODELS, unused
@@ -79,7 +79,7 @@ def test_the_parameters_relevance_calls_unused_do_not_move_the_run(model):
 
 def test_the_compiled_friction_tables_follow_the_declarations():
     """can_stick, static_level and has_bristle, compiled, answer for every model as its
-    declaration in fcomp.model.friction_models says."""
+    declaration in fcomp.model.friction says."""
     for m in FRICTION_MODELS:
         kp = pack(make_params({"friction.model": m.name, "friction.Fs": 4.5}))
         assert friction.can_stick(m.code) == (m.static is not None), m.name

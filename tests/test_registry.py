@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from fcomp import ParameterError, make_params, simulate
-from fcomp.model.friction_models import BY_NAME as FRICTION_BY_NAME
+from fcomp.model.friction import BY_NAME as FRICTION_BY_NAME
 from fcomp.model.params import SimParams
 from fcomp.model.registry import CHOICES
 
@@ -60,11 +60,11 @@ def test_the_docs_name_every_registered_choice():
 
 def test_the_declarations_give_the_registries():
     """Every registry covers one declaration table (fcomp.model.variants,
-    fcomp.model.friction_models) name for name, its codes are 0..n-1 with none twice (two
+    fcomp.model.friction) name for name, its codes are 0..n-1 with none twice (two
     names on one code would share a compiled branch; a gap is a code no kernel branch
     serves), and each declaration's parameters are fields of its section of SimParams (a
     misspelt name would make relevance mark a parameter unused that the model reads)."""
-    from fcomp.model import friction_models, variants
+    from fcomp.model import friction as friction_models, variants
 
     declared = {"friction.model": friction_models.MODELS, "observer.g": variants.G_FUNCTIONS,
                 "observer.sign": variants.SIGNS, "predictor.name": variants.PREDICTORS,

@@ -11,7 +11,7 @@ import pytest
 
 from fcomp import simulate
 from fcomp.errors import ParameterError
-from fcomp.model.friction_models import BY_NAME as FRICTION_BY_NAME
+from fcomp.model.friction import BY_NAME as FRICTION_BY_NAME
 from fcomp.model.params import flatten, make_params
 from fcomp.model.registry import CHOICES
 from fcomp.model.relevance import FRICTION_USES, acting, unused

@@ -20,10 +20,10 @@ import math
 import typing
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
 
 from fcomp.errors import ParameterError, format_validation_error
-from fcomp.model.friction_models import BY_NAME as FRICTION_BY_NAME
+from fcomp.model.friction import BY_NAME as FRICTION_BY_NAME, MODELS as FRICTION_MODELS
 from fcomp.model.registry import CHOICES, MAX_PREDICTOR_ORDER
 
 
@@ -64,8 +64,9 @@ class Plant(BaseModel):
     v0: float = Field(0.0, allow_inf_nan=False, description="initial velocity [m/s]")
 
 
-class Friction(BaseModel):
-    """Friction acting on the mass: Coulomb (eq. 2), LuGre (eqs. 68-70) and variants."""
+class _FrictionBlock(BaseModel):
+    """The friction block's own fields: the model's name and the three levels of the
+    classical friction map that most models share (Coulomb, break-away, viscous)."""
 
     model_config = _STRICT
     model: _names("friction.model") = Field(
@@ -73,31 +74,49 @@ class Friction(BaseModel):
     Fc: float = Field(4.0, ge=0, allow_inf_nan=False, description="Coulomb level [N]")
     Fs: float = Field(4.7, ge=0, allow_inf_nan=False, description="stick (break-away) level [N]")
     Fv: float = Field(0.4, ge=0, allow_inf_nan=False, description="viscous coefficient [Ns/m]")
-    v_s: float = Field(0.001, gt=0, allow_inf_nan=False, description="Stribeck velocity [m/s]")
-    sigma0: float = Field(1e5, gt=0, allow_inf_nan=False, description="bristle stiffness [N/m]")
-    sigma1: float = Field(
-        math.sqrt(1e5), ge=0, allow_inf_nan=False, description="bristle damping [Ns/m]"
-    )
-    stick_band: float = Field(
-        1e-4, gt=0, allow_inf_nan=False, description="stick_slip: velocity band [m/s]"
-    )
-    fc_ramp: float = Field(0.0, allow_inf_nan=False, description="drift of Fc [N/s]")
-    fc_step: float = Field(0.0, allow_inf_nan=False, description="jump of Fc [N]")
-    fc_step_time: float = Field(0.0, ge=0, allow_inf_nan=False, description="time of the jump [s]")
-    rest_velocity: float = Field(
-        0.0, ge=0, allow_inf_nan=False,
-        description="stiction reading of rk4_events [m/s]: a sliding mass that slows below "
-                    "this speed is at rest (and sticks if the contact holds the applied "
-                    "force); 0 = off, a mass rests only where v reaches 0",
-    )
 
     @model_validator(mode="after")
-    def _positive(self) -> "Friction":
+    def _positive(self):
         for name in FRICTION_BY_NAME[self.model].positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"friction.{name}: must be > 0 under friction.model = "
                                  f"'{self.model}', whose law divides by it")
         return self
+
+
+#: The friction block's fields after the models' own: Fc's drift for robustness studies
+#: and the stiction reading of rk4_events.
+_FRICTION_TAIL = {
+    "fc_ramp": Field(0.0, allow_inf_nan=False, description="drift of Fc [N/s]"),
+    "fc_step": Field(0.0, allow_inf_nan=False, description="jump of Fc [N]"),
+    "fc_step_time": Field(0.0, ge=0, allow_inf_nan=False, description="time of the jump [s]"),
+    "rest_velocity": Field(
+        0.0, ge=0, allow_inf_nan=False,
+        description="stiction reading of rk4_events [m/s]: a sliding mass that slows below "
+                    "this speed is at rest (and sticks if the contact holds the applied "
+                    "force); 0 = off, a mass rests only where v reaches 0"),
+}
+
+
+def _friction_fields() -> dict[str, tuple[type, Any]]:
+    """The fields the friction models bring (fcomp.model.friction, each model's
+    ``fields``, by code), then :data:`_FRICTION_TAIL`; a name declared twice is an error
+    of the declarations."""
+    fields: dict[str, tuple[type, Any]] = {}
+    for m in FRICTION_MODELS:
+        for name, info in m.fields.items():
+            if name in fields or name in _FrictionBlock.model_fields:
+                raise TypeError(f"friction.{name} is declared twice (again by {m.name})")
+            fields[name] = (float, info)
+    return fields | {name: (float, info) for name, info in _FRICTION_TAIL.items()}
+
+
+#: Friction acting on the mass: Coulomb (eq. 2), LuGre (eqs. 68-70) and variants, with
+#: the parameters that the models of fcomp.model.friction declare.
+Friction = create_model("Friction", __base__=_FrictionBlock, __module__=__name__,
+                        **_friction_fields())
+Friction.__doc__ = ("Friction acting on the mass: Coulomb (eq. 2), LuGre (eqs. 68-70) and "
+                    "variants, with the parameters the models of fcomp.model.friction declare.")
 
 
 class Controller(BaseModel):

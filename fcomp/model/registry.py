@@ -2,22 +2,23 @@
 
 The model choices of the paper (friction model, observer function g, velocity predictor,
 reference signal, controller form, step method, delay interpolation) are declared in
-fcomp.model.friction_models and fcomp.model.variants; here they are the name -> code
+fcomp.model.friction and fcomp.model.variants; here they are the name -> code
 tables that fcomp.model.params builds its ``Literal`` types from and the blocks take their
 codes from (tests/test_registry.py checks both). The kernel never sees a string; it
-branches on the codes. Adding a variant means declaring it there, a branch in the block
-that implements it, and its parameters, if it has new ones, in fcomp.model.params
-(docs/model.md, "Adding a friction model").
+branches on the codes. Adding a friction model is adding its module to
+fcomp.model.friction (docs/model.md, "Adding a friction model"); adding another variant
+means declaring it in fcomp.model.variants, a branch in the block that implements it, and
+its parameters, if it has new ones, in fcomp.model.params.
 """
 
 from __future__ import annotations
 
 from fcomp.model import variants
-from fcomp.model.friction_models import MODELS as FRICTION_MODELS
+from fcomp.model.friction import MODELS as FRICTION_MODELS
 from fcomp.model.variants import codes
 
 #: Friction models acting on the mass (eq. 2 and eqs. 68-70), declared in
-#: fcomp.model.friction_models with what they use and how they stick.
+#: fcomp.model.friction with what they use and how they stick.
 FRICTION = codes(FRICTION_MODELS)
 
 #: The other model choices, declared in fcomp.model.variants with what they read.

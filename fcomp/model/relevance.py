@@ -33,12 +33,12 @@ from __future__ import annotations
 from typing import Any
 
 from fcomp.model import variants
-from fcomp.model.friction_models import MODELS as FRICTION_MODELS
+from fcomp.model.friction import MODELS as FRICTION_MODELS
 from fcomp.model.params import SimParams, flatten
 from fcomp.model.variants import uses
 
 #: The friction parameters each friction model uses (besides Fc's drift, which every
-#: model with a Coulomb level uses), from its declaration (fcomp.model.friction_models).
+#: model with a Coulomb level uses), from its declaration (fcomp.model.friction).
 FRICTION_USES = uses(FRICTION_MODELS)
 
 #: Friction models with a stuck mode (fcomp.sim.blocks.friction.can_stick): the stiction

@@ -1,4 +1,4 @@
-"""The other model choices of the paper, each declared once, as fcomp.model.friction_models
+"""The other model choices of the paper, each declared once, as fcomp.model.friction
 declares the friction laws: its name and kernel code, the parameters of its own section it
 reads, and its law.
 

@@ -56,7 +56,7 @@ def _say(key: str, message: str) -> None:
 #: (simulate.py, params.py, ...), whose edits leave the compiled code as it is.
 KERNEL_SOURCES = ("sim/jit.py", "sim/loop.py", "sim/kernel.py", "sim/events.py",
                   "sim/packing.py", "sim/blocks/*.py", "model/registry.py", "model/variants.py",
-                  "model/friction_models.py")
+                  "model/friction/*.py")
 
 
 @functools.lru_cache(maxsize=None)
@@ -158,19 +158,37 @@ def in_cache(dispatcher, args: tuple) -> bool:
         return False
 
 
-def njit(fn=None, *, inline: bool = False, nogil: bool = False):
-    """Compile ``fn`` with numba in nopython mode, cached on disk (:class:`RepairingCache`)."""
+def njit(fn=None, *, inline: bool = False, nogil: bool = False, cache: bool = True):
+    """Compile ``fn`` with numba in nopython mode, cached on disk (:class:`RepairingCache`).
+
+    ``cache=False`` is for a function that is only ever inlined into cached ones and that
+    numba cannot cache itself (a closure, fcomp.sim.blocks.friction.branch)."""
     opts = {"cache": False, "fastmath": False, "error_model": "numpy", "nogil": nogil}
     if inline:
         opts["inline"] = "always"
 
     def compiled(f):
         dispatcher = numba.njit(**opts)(f)
-        if numba.config.DISABLE_JIT:  # the Python function itself
+        if numba.config.DISABLE_JIT or not cache:  # the Python function itself
             return dispatcher
         return _cached(dispatcher)
 
     return compiled if fn is None else compiled(fn)
+
+
+def compiled_law(fn):
+    """Make the plain Python function ``fn`` callable from compiled code, and return it
+    unchanged: numba compiles ``fn`` itself, once per signature, as its own implementation
+    (``numba.extending.overload``), and calls it as it calls an ``@njit`` function. The
+    friction models' functions stay plain Python in fcomp.model.friction, which imports no
+    numba, and run as they are from Python."""
+
+    @functools.wraps(fn)  # numba matches the implementation's signature to this one's
+    def implementation(*args):
+        return fn
+
+    overload(fn)(implementation)
+    return fn
 
 
 # --- arrays without reference counts -------------------------------------------------------

@@ -22,7 +22,7 @@ import numpy as np
 
 from fcomp.sim.blocks.observer import g_value
 from fcomp.sim.blocks.predictor import predictor_coefficients, predictor_order
-from fcomp.model.params import SimParams, steps
+from fcomp.model.params import Friction, SimParams, steps
 from fcomp.model.registry import CHOICES
 
 #: Components of the state vector y, in order (eqs. (1)-(2), (32), (67), (68) and the
@@ -114,17 +114,8 @@ def _ring_size(p: SimParams) -> int:
 FIELDS: tuple[Field, ...] = (
     _param("plant.M"),
     _choice("friction.model"),
-    _param("friction.Fc"),
-    _param("friction.Fs"),
-    _param("friction.Fv"),
-    _param("friction.v_s"),
-    _param("friction.sigma0"),
-    _param("friction.sigma1"),
-    _param("friction.stick_band"),
-    _param("friction.fc_ramp"),
-    _param("friction.fc_step"),
-    _param("friction.fc_step_time"),
-    _param("friction.rest_velocity"),
+    # the friction block's parameters, those the models declare included (fcomp.model.friction)
+    *(_param(f"friction.{name}") for name in Friction.model_fields if name != "model"),
     _choice("controller.form"),
     _param("controller.Kp"),
     _param("controller.Kv"),

@@ -16,7 +16,7 @@ import warnings
 
 from fcomp.experiment.config import Run
 from fcomp.errors import ParameterError
-from fcomp.model.friction_models import BY_NAME as FRICTION_BY_NAME
+from fcomp.model.friction import BY_NAME as FRICTION_BY_NAME
 from fcomp.model.registry import BACKENDS
 from fcomp.sweep.workers import init_worker
 

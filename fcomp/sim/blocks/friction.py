@@ -1,12 +1,13 @@
-"""Friction on the mass: Coulomb (eq. 2), LuGre (eqs. 68-71), the stick-slip variant and
-Dahl's model. Each is declared in fcomp.model.friction_models; its law is here.
+"""Friction on the mass: the friction models of fcomp.model.friction, compiled, and
+what every model shares (its Coulomb level's drift, the exact bristle step, the stuck
+mode's level). A model's laws are written once, in its own module there; here they are
+dispatched on the model's code by a chain of tests that numba inlines (:func:`branch`),
+built from the declarations, so that adding a module there adds its branch here.
 
-Dahl's model (P. R. Dahl, "A solid friction model", The Aerospace Corporation, TOR-0158
-(3107-18)-1, 1968), in the first-order form of C. Canudas de Wit, H. Olsson, K. J. Astrom
-and P. Lischinsky, "A new model for control of systems with friction", IEEE Trans. Autom.
-Control 40(3), 1995, section II: dz/dt = v - sigma0 |v| z / Fc, F = sigma0 z. It is LuGre
-with h(v) = Fc and no damping or viscous term, and shares its bristle state and its exact
-step.
+A model's laws (``force``, ``slide``, ``level``) are inlined into the kernels' right-hand
+sides, as a hand-written branch would be; the other functions of its module and ``sgn``
+are compiled once each and called (:func:`fcomp.sim.jit.compiled_law`), as the kernels
+call any small ``@njit`` function, which keeps the kernels' compile time where it was.
 
 All forces in N, velocities in m/s. ``sgn(0) = 0`` as in Simulink's Coulomb and Viscous
 Friction block, which the paper used for Table 2.
@@ -15,19 +16,19 @@ Friction block, which the paper used for Table 2.
 from __future__ import annotations
 
 import math
+import sys
+import types
 
-import numpy as np
+from fcomp.model.friction import MODELS, sgn
+from fcomp.sim.jit import compiled_law, njit
 
-from fcomp.model.friction_models import MODELS
-from fcomp.model.registry import FRICTION
-from fcomp.sim.jit import njit
-
-NONE = FRICTION["none"]
-COULOMB = FRICTION["coulomb"]
-COULOMB_VISCOUS = FRICTION["coulomb_viscous"]
-LUGRE = FRICTION["lugre"]
-STICK_SLIP = FRICTION["stick_slip"]
-DAHL = FRICTION["dahl"]
+# every function of a model's module, so that its laws may call each other
+compiled_law(sgn)
+for _model in MODELS:
+    _module = _model.force.__module__
+    for _fn in vars(sys.modules[_module]).values():
+        if isinstance(_fn, types.FunctionType) and _fn.__module__ == _module:
+            compiled_law(_fn)
 
 
 def _mask(models) -> int:
@@ -36,20 +37,43 @@ def _mask(models) -> int:
 
 
 #: The models that can stick, by the level the contact holds at rest, and the models with a
-#: bristle state, from their declarations (fcomp.model.friction_models).
+#: bristle state, from their declarations (fcomp.model.friction).
 STATIC_FC = _mask(m for m in MODELS if m.static == "Fc")
 STATIC_FS = _mask(m for m in MODELS if m.static == "Fs")
 BRISTLE = _mask(m for m in MODELS if m.bristle)
 
 
-@njit
-def sgn(v: float) -> float:
-    """Sign with sgn(0) = 0."""
-    if v > 0.0:
-        return 1.0
-    if v < 0.0:
-        return -1.0
-    return 0.0
+def branch(name: str, args: str, cases: dict[int, tuple[object, str]], otherwise: str):
+    """A compiled ``name(code, <args>)`` that returns ``law(<its arguments>)`` of the case
+    ``code: (law, "its arguments")`` it is given, and the expression ``otherwise`` for any
+    other code: the ``if code == ...`` chain one would write by hand, one test per model,
+    written out here from the declarations (its text is the function's ``source``) and
+    inlined into the kernels, each law inlined into its branch. A chain of nested
+    functions compiles to the same code, but numba then inlines every level at every call
+    site, and the kernels' cold compile grew by a third (65-74 s against 53 s)."""
+    lines = [f"def {name}(code, {args}):"]
+    namespace = {"math": math}
+    for code, (law, law_args) in sorted(cases.items()):
+        namespace[f"law_{code}"] = njit(law, inline=True, cache=False)
+        lines += [f"    if code == {code}:", f"        return law_{code}({law_args})"]
+    lines.append(f"    return {otherwise}")
+    source = "\n".join(lines) + "\n"
+    exec(compile(source, f"<fcomp.sim.blocks.friction.{name}>", "exec"), namespace)
+    dispatch = njit(namespace[name], inline=True, cache=False)
+    dispatch.source = source
+    return dispatch
+
+
+_FORCE = "p, Fc, v, u, z"
+#: (F, dz_d/dt) of the model's ``force``, of its ``slide`` (its ``force`` if it has none)
+#: and h(v) of its ``level``; a code without a model gets NaN, so that its run diverges
+_force = branch("force", _FORCE, {m.code: (m.force, _FORCE) for m in MODELS},
+                "(math.nan, 0.0)")
+_slide = branch("slide", "p, Fc, d, v, u, z",
+                {m.code: (m.force, _FORCE) if m.slide is None else (m.slide, "p, Fc, d, v, u, z")
+                 for m in MODELS}, "(math.nan, 0.0)")
+_level = branch("level", "p, v, Fc", {m.code: (m.level, "p, v, Fc") for m in MODELS if m.bristle},
+                "math.nan")
 
 
 @njit
@@ -61,87 +85,28 @@ def coulomb_level(t: float, Fc: float, fc_ramp: float, fc_step: float, fc_step_t
     return level
 
 
-@njit
-def stribeck(v: float, Fc: float, Fs: float, v_s: float) -> float:
-    """h(v) = Fc + (Fs - Fc) exp(-(v/v_s)^2), eq. (70)."""
-    r = v / v_s
-    q = r * r
-    # exp(-q) is exactly 0.0 beyond q = 746; skipping the call there returns the same bits
-    # and avoids libm's slow underflow path (which also sets errno)
-    e = 0.0 if q > 746.0 else math.exp(-q)
-    return Fc + (Fs - Fc) * e
-
-
-@njit
-def lugre_rate(v: float, Fc: float, Fs: float, v_s: float, sigma0: float) -> float:
-    """a(v) = sigma0*|v|/h(v): the bristle state's decay rate in eq. (68) [1/s]."""
-    return sigma0 * abs(v) / stribeck(v, Fc, Fs, v_s)
-
-
-@njit
-def lugre_zdot(v: float, z: float, Fc: float, Fs: float, v_s: float, sigma0: float) -> float:
-    """dz_d/dt = v - sigma0*|v|/h(v)*z_d, eq. (68) [m/s]."""
-    return v - lugre_rate(v, Fc, Fs, v_s, sigma0) * z
-
-
-@njit
-def lugre_force(v: float, z: float, zdot: float, sigma0: float, sigma1: float, Fv: float) -> float:
-    """F = sigma0*z_d + sigma1*dz_d/dt + Fv*v, eq. (69) [N]."""
-    return sigma0 * z + sigma1 * zdot + Fv * v
-
-
-@njit
-def dahl_zdot(v: float, z: float, Fc: float, sigma0: float) -> float:
-    """Dahl's dz/dt = v - sigma0 |v| z / Fc [m/s] (his force F = sigma0 z)."""
-    return v - sigma0 * abs(v) / Fc * z
-
-
-@njit
-def karnopp_force(v: float, u: float, Fc: float, Fs: float, band: float) -> float:
-    """Stick-slip Coulomb friction (Karnopp): inside |v| < band the friction balances the
-    applied force u up to the break-away level Fs; outside it is Fc*sgn(v). [N]"""
-    if abs(v) < band:
-        return min(max(u, -Fs), Fs)
-    return Fc * sgn(v)
-
-
 @njit(inline=True)
 def friction_force(p, t: float, v: float, u: float, zb: float):
     """Friction on the mass of the model ``p.friction_model`` at time t, velocity v, applied
-    force u and LuGre bristle state zb: returns (F [N], dz_d/dt [m/s]); dz_d/dt is 0 for
-    the static models. ``p`` is the kernel's parameter tuple (fcomp.sim.packing)."""
-    code = p.friction_model
-    if code == NONE:
-        return 0.0, 0.0
+    force u and bristle state zb: returns (F [N], dz_d/dt [m/s]), the model's ``force``
+    (fcomp.model.friction) at the Coulomb level of the instant. ``p`` is the kernel's
+    parameter tuple (fcomp.sim.packing)."""
     Fc = coulomb_level(t, p.friction_Fc, p.friction_fc_ramp, p.friction_fc_step,
                        p.friction_fc_step_time)
-    if code == LUGRE:
-        dzb = lugre_zdot(v, zb, Fc, p.friction_Fs, p.friction_v_s, p.friction_sigma0)
-        return lugre_force(v, zb, dzb, p.friction_sigma0, p.friction_sigma1, p.friction_Fv), dzb
-    if code == COULOMB:
-        return Fc * sgn(v), 0.0
-    if code == DAHL:
-        return p.friction_sigma0 * zb, dahl_zdot(v, zb, Fc, p.friction_sigma0)
-    if code == COULOMB_VISCOUS:
-        return Fc * sgn(v) + p.friction_Fv * v, 0.0
-    if code == STICK_SLIP:
-        return karnopp_force(v, u, Fc, p.friction_Fs, p.friction_stick_band), 0.0
-    return math.nan, 0.0  # a code without its branch here: the run diverges at once
+    return _force(p.friction_model, p, Fc, v, u, zb)
 
 
 @njit(inline=True)
 def bristle_level(p, v: float, Fc: float) -> float:
-    """h(v) of a bristle model's dz_d/dt = v - sigma0 |v| z_d / h(v) [N]: LuGre's Stribeck
-    curve, eq. (70); Fc for Dahl's model."""
-    if p.friction_model == DAHL:
-        return Fc
-    return stribeck(v, Fc, p.friction_Fs, p.friction_v_s)
+    """h(v) of a bristle model's dz_d/dt = v - sigma0 |v| z_d / h(v) [N]: its ``level``
+    (LuGre's Stribeck curve, eq. 70; Fc for Dahl's model)."""
+    return _level(p.friction_model, p, v, Fc)
 
 
 @njit(inline=True)
 def bristle_exact(p, zb0: float, v: float, tau: float, Fc: float) -> float:
     """The bristle state after time tau with v held: the exact solution of eq. (68) (and of
-    any model with a bristle state, fcomp.model.friction_models), z = z_ss + (z0 - z_ss)
+    any model with a bristle state, fcomp.model.friction), z = z_ss + (z0 - z_ss)
     exp(-a tau) with a = sigma0|v|/h(v), z_ss = h(v) sgn(v)/sigma0.
 
     The method "rk4_lugre_exp" holds v at the mean velocity of the interval, which RK4
@@ -170,7 +135,7 @@ def held_level(p, t: float, t_held: float) -> float:
 @njit(inline=True)
 def can_stick(code: int) -> bool:
     """Whether a friction model is set-valued at v = 0, so that the mass can stick: the
-    Coulomb-type models (``static`` in fcomp.model.friction_models). LuGre sticks through
+    Coulomb-type models (``static`` in fcomp.model.friction). LuGre sticks through
     its bristle state instead (eq. 68)."""
     return ((STATIC_FC | STATIC_FS) >> code) & 1 == 1
 
@@ -178,7 +143,7 @@ def can_stick(code: int) -> bool:
 @njit(inline=True)
 def has_bristle(code: int) -> bool:
     """Whether a friction model carries the bristle state z_d (LuGre, eq. 68; Dahl): its
-    declaration's ``bristle`` (fcomp.model.friction_models)."""
+    declaration's ``bristle`` (fcomp.model.friction)."""
     return (BRISTLE >> code) & 1 == 1
 
 
@@ -198,28 +163,11 @@ def static_level(p, Fc: float) -> float:
 @njit(inline=True)
 def mode_friction(p, Fc: float, d: float, v: float, u: float, zb: float):
     """Friction of the event-located method, where the direction of motion d is a mode held
-    over a segment: returns (F [N], dz_d/dt [m/s]). For a Coulomb-type model, d = +-1 is
-    sliding, F = Fc d (+ Fv v for coulomb_viscous; Karnopp's stick_slip slides at Fc), and
-    d = 0 is sticking, where the friction balances the applied force u exactly (the mode
-    holds only while |u| <= static_level). LuGre, Dahl and none do not depend on d."""
+    over a segment: returns (F [N], dz_d/dt [m/s]). d = 0 for a model that can stick is
+    sticking, where the friction balances the applied force u exactly (the mode holds only
+    while |u| <= static_level); otherwise the model's ``slide`` law (fcomp.model.friction),
+    which for LuGre, Dahl and none is their ``force`` and does not depend on d."""
     code = p.friction_model
-    if code == LUGRE:
-        dzb = lugre_zdot(v, zb, Fc, p.friction_Fs, p.friction_v_s, p.friction_sigma0)
-        return lugre_force(v, zb, dzb, p.friction_sigma0, p.friction_sigma1, p.friction_Fv), dzb
-    if code == DAHL:
-        return p.friction_sigma0 * zb, dahl_zdot(v, zb, Fc, p.friction_sigma0)
-    if code == NONE:
-        return 0.0, 0.0
     if d == 0.0 and can_stick(code):
         return u, 0.0
-    if code == COULOMB_VISCOUS:
-        return Fc * d + p.friction_Fv * v, 0.0
-    if code == COULOMB or code == STICK_SLIP:
-        return Fc * d, 0.0
-    return math.nan, 0.0  # a code without its branch here: the run diverges at once
-
-
-def lugre_steady_force(v, Fc: float, Fs: float, v_s: float, Fv: float):
-    """Steady-state LuGre force at constant velocity (dz_d/dt = 0), eq. (71) [N]."""
-    v = np.asarray(v, dtype=float)
-    return (Fc + (Fs - Fc) * np.exp(-((v / v_s) ** 2))) * np.sign(v) + Fv * v
+    return _slide(code, p, Fc, d, v, u, zb)
