@@ -61,8 +61,11 @@ def format_validation_error(exc: ValidationError, source: str, prefix: str = "",
                             model: type | None = None) -> str:
     """One line for the first error of a pydantic ValidationError: 'source: path: message'.
     ``model`` is the validated model, whose field names are offered for an unknown key."""
-    err = exc.errors()[0]
-    loc = [str(p) for p in err["loc"]]
+    errors = exc.errors()
+    err = errors[0]
+    # a field that is a union (friction.model: a name or a module path) reports one error
+    # per member, each under a tag of its own in loc, as "literal[...]": not a key
+    loc = [str(p) for p in err["loc"] if not _union_tag(p)]
     path = ".".join(([prefix] if prefix else []) + loc)
     kind = err["type"]
     if kind == "extra_forbidden":
@@ -71,12 +74,21 @@ def format_validation_error(exc: ValidationError, source: str, prefix: str = "",
     elif kind == "literal_error":
         expected = err.get("ctx", {}).get("expected", "")
         msg = f"unknown value {err['input']!r}; allowed: {expected}"
+        if any(e["type"] == "string_pattern_mismatch" and e["loc"][:-1] == err["loc"][:-1]
+               for e in errors[1:]):
+            msg += ", or the module path of a model of your own (mymodels.dahl)"
     elif kind == "value_error":
         text = str(err.get("ctx", {}).get("error", err["msg"]))
         return f"{source}: {text}"
     else:
         msg = f"{lower_first(err['msg'])} (got {shown(err.get('input'))})"
     return f"{source}: {path}: {msg}" if path else f"{source}: {msg}"
+
+
+def _union_tag(part) -> bool:
+    """Whether a part of a pydantic error's loc names a member of a union, not a key."""
+    return isinstance(part, str) and (part.startswith(("literal[", "function-")) or
+                                      part in ("constrained-str", "str"))
 
 
 def _valid_names(model: type, loc: list[str]) -> list[str]:

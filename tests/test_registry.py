@@ -20,7 +20,11 @@ ROOT = Path(__file__).resolve().parents[1]
 def _literal_values(dotted: str) -> tuple:
     section, name = dotted.split(".")
     model = SimParams.model_fields[section].annotation
-    return typing.get_args(model.model_fields[name].annotation)
+    annotation = model.model_fields[name].annotation
+    if typing.get_origin(annotation) is not typing.Literal:  # friction.model: a name or a path
+        annotation = next(a for a in typing.get_args(annotation)
+                          if typing.get_origin(a) is typing.Literal)
+    return typing.get_args(annotation)
 
 
 @pytest.mark.parametrize("dotted", list(CHOICES))

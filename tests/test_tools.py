@@ -6,6 +6,7 @@ the shipped configs' text, a file's content)."""
 from __future__ import annotations
 
 import json
+import re
 import tomllib
 from pathlib import Path
 
@@ -77,7 +78,8 @@ def test_json_schema_describes_every_shipped_config():
     props = schema["properties"]
     base = props["base"]["properties"]
     assert base["plant.M"]["default"] == 5.0 and base["plant.M"]["exclusiveMinimum"] == 0
-    assert "lugre" in base["friction.model"]["enum"]
+    names, path = base["friction.model"]["anyOf"]  # a model's name, or a module path
+    assert "lugre" in names["enum"] and re.fullmatch(path["pattern"], "mymodels.dahl")
     assert base["friction"]["properties"]["model"] == base["friction.model"]  # [base.friction]
     block = props["sweep"]["anyOf"][0]["items"]["properties"]
     configs = sorted((ROOT / "configs").rglob("*.toml"))

@@ -48,8 +48,11 @@ def _allowed(info) -> str:
     optional = type(None) in args
     if optional:
         ann = next(a for a in args if a is not type(None))
+    names = [a for a in typing.get_args(ann) if typing.get_origin(a) is Literal]
     if typing.get_origin(ann) is Literal:
         text = ", ".join(typing.get_args(ann))
+    elif names:  # friction.model: a name, or the module path of a model of one's own
+        text = ", ".join(typing.get_args(names[0])) + ", or a module path (mymodels.dahl)"
     elif ann is bool:
         text = "true, false"
     elif typing.get_origin(ann) is tuple:

@@ -18,12 +18,13 @@ import hashlib
 import json
 import math
 import typing
-from typing import Any, Literal
+from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
+from pydantic import (BaseModel, ConfigDict, Field, StringConstraints, ValidationError, create_model,
+                      model_validator)
 
 from fcomp.errors import ParameterError, format_validation_error
-from fcomp.model.friction import BY_NAME as FRICTION_BY_NAME, MODELS as FRICTION_MODELS
+from fcomp.model.friction import MODELS as FRICTION_MODELS, resolve as resolve_friction, source_digest
 from fcomp.model.registry import CHOICES, MAX_PREDICTOR_ORDER
 
 
@@ -64,20 +65,25 @@ class Plant(BaseModel):
     v0: float = Field(0.0, allow_inf_nan=False, description="initial velocity [m/s]")
 
 
+#: A module path, "package.module": a friction model of one's own (fcomp.model.friction.outside)
+_ModulePath = Annotated[str, StringConstraints(pattern=r"^[A-Za-z_]\w*(\.[A-Za-z_]\w*)+$")]
+
+
 class _FrictionBlock(BaseModel):
     """The friction block's own fields: the model's name and the three levels of the
     classical friction map that most models share (Coulomb, break-away, viscous)."""
 
     model_config = _STRICT
-    model: _names("friction.model") = Field(
-        "coulomb", description="friction law: eq. (2), LuGre eqs. (68)-(70), or a variant")
+    model: Union[_names("friction.model"), _ModulePath] = Field(
+        "coulomb", description="friction law: eq. (2), LuGre eqs. (68)-(70), a variant, or "
+                               "the module path of a model of your own (mymodels.dahl)")
     Fc: float = Field(4.0, ge=0, allow_inf_nan=False, description="Coulomb level [N]")
     Fs: float = Field(4.7, ge=0, allow_inf_nan=False, description="stick (break-away) level [N]")
     Fv: float = Field(0.4, ge=0, allow_inf_nan=False, description="viscous coefficient [Ns/m]")
 
     @model_validator(mode="after")
     def _positive(self):
-        for name in FRICTION_BY_NAME[self.model].positive:
+        for name in resolve_friction(self.model).positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f"friction.{name}: must be > 0 under friction.model = "
                                  f"'{self.model}', whose law divides by it")
@@ -403,6 +409,9 @@ def run_hash(params: SimParams) -> str:
     from fcomp import __version__
 
     tree = {"params": params.model_dump(mode="json"), "fcomp": __version__}
+    module = source_digest(params.friction.model)
+    if module:  # a friction model of one's own: its text is part of what ran
+        tree["friction_module"] = module
     canon = json.dumps(tree, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(canon.encode()).hexdigest()[:16]
 

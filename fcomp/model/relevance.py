@@ -33,7 +33,7 @@ from __future__ import annotations
 from typing import Any
 
 from fcomp.model import variants
-from fcomp.model.friction import MODELS as FRICTION_MODELS
+from fcomp.model.friction import MODELS as FRICTION_MODELS, resolve as resolve_friction
 from fcomp.model.params import SimParams, flatten
 from fcomp.model.variants import uses
 
@@ -69,7 +69,8 @@ def unused(p: SimParams) -> set[str]:
     """The dotted names of the parameters that do not act on a run with parameters ``p``."""
     out: set[str] = set()
     fr = p.friction
-    used = set(FRICTION_USES[fr.model])
+    model = resolve_friction(fr.model)  # a built-in, or a module of one's own
+    used = set(model.uses)
     if used:
         used |= {"fc_ramp", "fc_step"} | ({"fc_step_time"} if fr.fc_step != 0 else set())
     out |= {f"friction.{n}" for n, _ in fr
@@ -94,7 +95,7 @@ def unused(p: SimParams) -> set[str]:
         out.add("measurement.interp")
     if p.observer.a_max is None:
         out.add("observer.bound_on")
-    if not (events and fr.model in STICKING_MODELS):
+    if not (events and model.static is not None):
         out.add("friction.rest_velocity")
     return out
 

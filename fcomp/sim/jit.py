@@ -26,13 +26,16 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import math
 import os
 import sys
 from pathlib import Path
 
 import numba
 from numba import types
+from numba.core import cgutils, sigutils
 from numba.core.caching import FunctionCache
+from llvmlite import ir
 from numba.extending import intrinsic, overload
 
 #: Set in the environment once the no-cache line is said, so that worker processes started
@@ -80,8 +83,12 @@ class RepairingCache(FunctionCache):
     cache entry that cannot be read is treated as missing: the function is compiled again
     and the entry rewritten."""
 
+    def __init__(self, py_func, extra_key: str = ""):
+        super().__init__(py_func)
+        self._extra_key = extra_key
+
     def _index_key(self, sig, codegen):
-        return (*super()._index_key(sig, codegen), sources_digest())
+        return (*super()._index_key(sig, codegen), self._extra_key, sources_digest())
 
     def load_overload(self, sig, target_context):
         try:
@@ -191,6 +198,91 @@ def compiled_law(fn):
     return fn
 
 
+def c_callback(fn, sig, key: str):
+    """``fn`` compiled as a C callback of signature ``sig`` (``numba.cfunc``), cached on disk
+    under ``key`` besides numba's own key: numba keys a closure by the names of what it
+    closes over, not by their code, so ``key`` carries the text of that code (the module of
+    a friction model of one's own, fcomp.sim.packing). Its numba type is a first-class
+    function of ``sig``, the same for every callback of that signature, so that a kernel
+    taking one compiles once for all of them."""
+    from numba.core.ccallback import CFunc
+
+    if numba.config.DISABLE_JIT:  # the Python function itself
+        return fn
+    callback = CFunc(fn, sigutils.normalize_signature(sig), locals={}, options={})
+    try:
+        callback._cache = RepairingCache(fn, key)
+    except RuntimeError:  # no writable place for a cache: compiled in this process
+        pass
+    callback.compile()
+    return callback
+
+
+def callback_address(callback):
+    """The address of a :func:`c_callback`, for :func:`call_law`; in Python (JIT off), the
+    function itself."""
+    return getattr(callback, "address", callback)
+
+
+@intrinsic
+def _call_c(typingctx, address, what, Fc, d, v, u, z, at):
+    """The C function at the integer ``address`` called with the other arguments, as a
+    float64 function of them (compiled code only)."""
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(ir.DoubleType(), [a.type for a in args[1:]])
+        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
+
+    return types.float64(address, what, Fc, d, v, u, z, at), codegen
+
+
+def _call_law(law, what, Fc, d, v, u, z, p):
+    """The C callback ``law`` (an address, :func:`callback_address`, of a callback of
+    signature float64(int64, float64 x 5, uint64)) called with ``what, Fc, d, v, u, z`` and
+    the address of a copy of the tuple ``p`` on this function's stack: a plain indirect
+    call. ``law`` None is no callback: NaN, and numba prunes the call away for an argument
+    typed None, so that a kernel specialised for a ``p`` without a callback calls none."""
+    if law is None:
+        return math.nan
+    return _call_c(law, what, Fc, d, v, u, z, _stack_slot(p))
+
+
+def _call_law_python(law, what, Fc, d, v, u, z, p):
+    """:func:`call_law` with the JIT off: ``law`` is the function, and gets ``p`` itself."""
+    return math.nan if law is None else law(what, Fc, d, v, u, z, p)
+
+
+@intrinsic
+def _stack_slot(typingctx, value):
+    """The address (uint64) of a copy of ``value`` on the calling function's stack, valid
+    while it runs (compiled code only)."""
+
+    def codegen(context, builder, signature, args):
+        slot = cgutils.alloca_once_value(builder, args[0])
+        return builder.ptrtoint(slot, context.get_value_type(types.uint64))
+
+    return types.uint64(value), codegen
+
+
+def loader(ty):
+    """``load(address)``: the value of numba type ``ty`` that :func:`call_law` put at
+    ``address``; in Python, ``address`` itself."""
+
+    @intrinsic
+    def slot_value(typingctx, address):
+        def codegen(context, builder, signature, args):
+            pointer = builder.inttoptr(args[0], context.get_value_type(ty).as_pointer())
+            return builder.load(pointer)
+
+        return ty(address), codegen
+
+    def load(address):
+        return address
+
+    overload(load, inline="always")(lambda address: lambda address: slot_value(address))
+    return load
+
+
 # --- arrays without reference counts -------------------------------------------------------
 # A compiled function that numba does not inline updates the reference count of every array
 # it is passed, on entry and on exit, with an atomic instruction; in a loop of small pieces
@@ -233,3 +325,7 @@ def _address(a):
 @overload(view, inline="always")
 def _view(handle, rows, cols):
     return lambda handle, rows, cols: numba.carray(_float64_pointer(handle), (rows, cols))
+
+
+#: Calls a friction model's C callback from compiled code (:func:`_call_law`).
+call_law = _call_law_python if numba.config.DISABLE_JIT else njit(_call_law)

@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import namedtuple
 from dataclasses import dataclass
@@ -20,8 +21,12 @@ from typing import Any, Callable
 
 import numpy as np
 
+from fcomp.model.friction import is_outside, kernel_code, outside, source_digest
+from fcomp.sim.blocks.friction import (OUTSIDE_SIG, WHAT_DZ, WHAT_F, WHAT_SLIDE,
+                                       compile_module)
 from fcomp.sim.blocks.observer import g_value
 from fcomp.sim.blocks.predictor import predictor_coefficients, predictor_order
+from fcomp.sim.jit import c_callback, callback_address, compiled_law, loader
 from fcomp.model.params import Friction, SimParams, steps
 from fcomp.model.registry import CHOICES
 
@@ -98,6 +103,77 @@ def _choice(dotted: str) -> Field:
     return Field(dotted.replace(".", "_"), int, lambda p: registry[get(p)])
 
 
+def _callback(address):
+    """The address of a C callback, an int (in Python, with the JIT off, the function), or
+    None: the kind of the field friction_outside_law."""
+    return address
+
+
+def _outside_law(p: SimParams):
+    """The address of the callback of a model from outside the package; None for a
+    built-in, whose runs the kernels then compile without any callback (fcomp.sim.jit.
+    call_law). The kernels are thus compiled once for the built-in models and, on the
+    first run of a model from outside, once for all such models."""
+    if not is_outside(p.friction.model):
+        return None
+    return callback_address(outside_law(p.friction.model))
+
+
+@functools.lru_cache(maxsize=1)
+def _params_loader():
+    """load(address) -> KernelParams in compiled code (fcomp.sim.jit.loader), of the numba
+    type of the parameter tuple of a run of a model from outside the package: a default
+    run's, with the callback's address an int64."""
+    import numba
+    from numba import types
+
+    built_in = numba.typeof(pack(SimParams()))
+    members = list(built_in.types)
+    members[KernelParams._fields.index("friction_outside_law")] = types.int64
+    return loader(types.NamedTuple(members, KernelParams))
+
+
+def _no_slide(p, Fc, d, v, u, z):
+    """The slide of a model that has none (it cannot stick): never called."""
+    return math.nan, 0.0
+
+
+def _no_level(p, v, Fc):
+    """The level of a model without a bristle state: never called."""
+    return math.nan
+
+
+compiled_law(_no_slide)
+compiled_law(_no_level)
+
+
+@functools.lru_cache(maxsize=None)
+def outside_law(name: str):
+    """The laws of the friction model of the module ``name`` (outside the package) as one C
+    callback of fcomp.sim.blocks.friction.OUTSIDE_SIG, which reads the kernel's parameter
+    tuple at the address it is given and returns what it is asked for (WHAT_*). It is
+    compiled once and cached on disk under the text of the module (a change to it compiles
+    it again; the kernels themselves never compile for any such model)."""
+    model = outside(name)
+    compile_module(name)
+    load = _params_loader()
+    force = model.force
+    slide = _no_slide if model.slide is None else model.slide
+    level = _no_level if model.level is None else model.level
+
+    def law(what, Fc, d, v, u, z, at):
+        p = load(at)
+        if what == WHAT_F:
+            return force(p, Fc, v, u, z)[0]
+        if what == WHAT_DZ:
+            return force(p, Fc, v, u, z)[1]
+        if what == WHAT_SLIDE:
+            return slide(p, Fc, d, v, u, z)[0]
+        return level(p, v, Fc)
+
+    return c_callback(law, OUTSIDE_SIG, source_digest(name))
+
+
 def _coefficients(p: SimParams) -> np.ndarray:
     return predictor_coefficients(p.predictor.name, p.assumed_delay, p.predictor.coeffs)
 
@@ -113,9 +189,11 @@ def _ring_size(p: SimParams) -> int:
 #: ``comp_clip`` (only the compensation's a_hat clipped) say what the bound acts on.
 FIELDS: tuple[Field, ...] = (
     _param("plant.M"),
-    _choice("friction.model"),
+    Field("friction_model", int, lambda p: kernel_code(p.friction.model)),
     # the friction block's parameters, those the models declare included (fcomp.model.friction)
     *(_param(f"friction.{name}") for name in Friction.model_fields if name != "model"),
+    # the laws of a model from outside the package: a C callback's address (None: built-in)
+    Field("friction_outside_law", _callback, _outside_law),
     _choice("controller.form"),
     _param("controller.Kp"),
     _param("controller.Kv"),

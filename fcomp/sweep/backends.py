@@ -16,7 +16,7 @@ import warnings
 
 from fcomp.experiment.config import Run
 from fcomp.errors import ParameterError
-from fcomp.model.friction import BY_NAME as FRICTION_BY_NAME
+from fcomp.model.friction import resolve as resolve_friction
 from fcomp.model.registry import BACKENDS
 from fcomp.sweep.workers import init_worker
 
@@ -47,7 +47,7 @@ def expected_cost(run: Run) -> float:
     s = run.params.solver
     if s.method == "rk4_events":
         per_step = STEP_S["events"]
-    elif FRICTION_BY_NAME[run.params.friction.model].bristle:  # a bristle state, as LuGre's
+    elif resolve_friction(run.params.friction.model).bristle:  # a bristle state, as LuGre's
         per_step = STEP_S["lugre_exp" if s.method == "rk4_lugre_exp" else "lugre"]
     else:
         per_step = STEP_S["other"]

@@ -19,44 +19,90 @@ import math
 import sys
 import types
 
-from fcomp.model.friction import MODELS, sgn
-from fcomp.sim.jit import compiled_law, njit
+from fcomp.model.friction import MODELS, OUTSIDE_CODES, sgn
+from fcomp.sim.jit import call_law, compiled_law, njit
 
-# every function of a model's module, so that its laws may call each other
+
+def compile_module(name: str) -> None:
+    """Make every function of a friction model's module callable from compiled code, so
+    that its laws may call each other (and ``sgn``)."""
+    for fn in vars(sys.modules[name]).values():
+        if isinstance(fn, types.FunctionType) and fn.__module__ == name:
+            compiled_law(fn)
+
+
 compiled_law(sgn)
 for _model in MODELS:
-    _module = _model.force.__module__
-    for _fn in vars(sys.modules[_module]).values():
-        if isinstance(_fn, types.FunctionType) and _fn.__module__ == _module:
-            compiled_law(_fn)
+    compile_module(_model.force.__module__)
 
 
-def _mask(models) -> int:
-    """The codes of ``models`` as the bits of one integer, a constant of the compiled code."""
-    return sum(1 << m.code for m in models)
+def _mask(codes) -> int:
+    """``codes`` as the bits of one integer, a constant of the compiled code."""
+    return sum(1 << code for code in codes)
 
 
 #: The models that can stick, by the level the contact holds at rest, and the models with a
-#: bristle state, from their declarations (fcomp.model.friction).
-STATIC_FC = _mask(m for m in MODELS if m.static == "Fc")
-STATIC_FS = _mask(m for m in MODELS if m.static == "Fs")
-BRISTLE = _mask(m for m in MODELS if m.bristle)
+#: bristle state, from their declarations (fcomp.model.friction), the codes of models from
+#: outside the package that do so included.
+STATIC_FC = _mask([m.code for m in MODELS if m.static == "Fc"] + [OUTSIDE_CODES["Fc"]])
+STATIC_FS = _mask([m.code for m in MODELS if m.static == "Fs"] + [OUTSIDE_CODES["Fs"]])
+BRISTLE = _mask([m.code for m in MODELS if m.bristle] + [OUTSIDE_CODES["bristle"]])
+OUTSIDE_FIRST, OUTSIDE_LAST = min(OUTSIDE_CODES.values()), max(OUTSIDE_CODES.values())
+
+#: The laws of a model from outside the package, compiled as one C callback by
+#: fcomp.sim.packing.outside_law: (what, Fc, d, v, u, z, address of the kernel's parameter
+#: tuple) -> the value ``what`` asks for (WHAT_*). The kernels read the callback's address,
+#: an integer field of their parameter tuple, and call it (fcomp.sim.jit.call_law), so they
+#: compile once for all such models and load from numba's cache for any of them. For a
+#: built-in model that field is None, and the kernels are specialised without any call.
+OUTSIDE_SIG = "float64(int64, float64, float64, float64, float64, float64, uint64)"
+#: What the callback returns: F and dz/dt of ``force``, F of ``slide`` (a model that slides
+#: in a direction mode can stick, and then has no bristle state), and h(v) of ``level``.
+WHAT_F, WHAT_DZ, WHAT_SLIDE, WHAT_LEVEL = 0, 1, 2, 3
 
 
-def branch(name: str, args: str, cases: dict[int, tuple[object, str]], otherwise: str):
+@njit(inline=True)
+def _outside_force(code, p, Fc, v, u, z):
+    """(F, dz/dt) of a model from outside the package, through its callback; NaN for a
+    code of no model at all, so that its run diverges at once."""
+    if OUTSIDE_FIRST <= code <= OUTSIDE_LAST:
+        law = p.friction_outside_law
+        dz = call_law(law, WHAT_DZ, Fc, 0.0, v, u, z, p) if (BRISTLE >> code) & 1 else 0.0
+        return call_law(law, WHAT_F, Fc, 0.0, v, u, z, p), dz
+    return math.nan, 0.0
+
+
+@njit(inline=True)
+def _outside_slide(code, p, Fc, d, v, u, z):
+    """(F, dz/dt) of a model from outside the package sliding in the direction d: its
+    ``slide`` if it can stick (it must declare one), else its ``force``."""
+    if not can_stick(code):
+        return _outside_force(code, p, Fc, v, u, z)
+    return call_law(p.friction_outside_law, WHAT_SLIDE, Fc, d, v, u, z, p), 0.0
+
+
+@njit(inline=True)
+def _outside_level(code, p, v, Fc):
+    """h(v) of a model from outside the package with a bristle state."""
+    if OUTSIDE_FIRST <= code <= OUTSIDE_LAST:
+        return call_law(p.friction_outside_law, WHAT_LEVEL, Fc, 0.0, v, 0.0, 0.0, p)
+    return math.nan
+
+
+def branch(name: str, args: str, cases: dict[int, tuple[object, str]], otherwise):
     """A compiled ``name(code, <args>)`` that returns ``law(<its arguments>)`` of the case
-    ``code: (law, "its arguments")`` it is given, and the expression ``otherwise`` for any
+    ``code: (law, "its arguments")`` it is given, and ``otherwise(code, <args>)`` for any
     other code: the ``if code == ...`` chain one would write by hand, one test per model,
     written out here from the declarations (its text is the function's ``source``) and
     inlined into the kernels, each law inlined into its branch. A chain of nested
     functions compiles to the same code, but numba then inlines every level at every call
     site, and the kernels' cold compile grew by a third (65-74 s against 53 s)."""
     lines = [f"def {name}(code, {args}):"]
-    namespace = {"math": math}
+    namespace = {"otherwise": otherwise}
     for code, (law, law_args) in sorted(cases.items()):
         namespace[f"law_{code}"] = njit(law, inline=True, cache=False)
         lines += [f"    if code == {code}:", f"        return law_{code}({law_args})"]
-    lines.append(f"    return {otherwise}")
+    lines.append(f"    return otherwise(code, {args})")
     source = "\n".join(lines) + "\n"
     exec(compile(source, f"<fcomp.sim.blocks.friction.{name}>", "exec"), namespace)
     dispatch = njit(namespace[name], inline=True, cache=False)
@@ -64,16 +110,14 @@ def branch(name: str, args: str, cases: dict[int, tuple[object, str]], otherwise
     return dispatch
 
 
-_FORCE = "p, Fc, v, u, z"
+_FORCE, _SLIDE, _LEVEL = "p, Fc, v, u, z", "p, Fc, d, v, u, z", "p, v, Fc"
 #: (F, dz_d/dt) of the model's ``force``, of its ``slide`` (its ``force`` if it has none)
-#: and h(v) of its ``level``; a code without a model gets NaN, so that its run diverges
-_force = branch("force", _FORCE, {m.code: (m.force, _FORCE) for m in MODELS},
-                "(math.nan, 0.0)")
-_slide = branch("slide", "p, Fc, d, v, u, z",
-                {m.code: (m.force, _FORCE) if m.slide is None else (m.slide, "p, Fc, d, v, u, z")
-                 for m in MODELS}, "(math.nan, 0.0)")
-_level = branch("level", "p, v, Fc", {m.code: (m.level, "p, v, Fc") for m in MODELS if m.bristle},
-                "math.nan")
+#: and h(v) of its ``level``
+_force = branch("force", _FORCE, {m.code: (m.force, _FORCE) for m in MODELS}, _outside_force)
+_slide = branch("slide", _SLIDE, {m.code: (m.force, _FORCE) if m.slide is None else
+                                  (m.slide, _SLIDE) for m in MODELS}, _outside_slide)
+_level = branch("level", _LEVEL, {m.code: (m.level, _LEVEL) for m in MODELS if m.bristle},
+                _outside_level)
 
 
 @njit
