@@ -20,11 +20,12 @@ import math
 import typing
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import (BaseModel, ConfigDict, Field, StringConstraints, ValidationError, create_model,
-                      model_validator)
+from pydantic import (BaseModel, ConfigDict, Field, StringConstraints, ValidationError,
+                      create_model, model_validator)
 
 from fcomp.errors import ParameterError, format_validation_error
-from fcomp.model.friction import MODELS as FRICTION_MODELS, resolve as resolve_friction, source_digest
+from fcomp.model.friction import MODELS as FRICTION_MODELS, source_digest
+from fcomp.model.friction import resolve as resolve_friction
 from fcomp.model.registry import CHOICES, MAX_PREDICTOR_ORDER
 
 
@@ -117,12 +118,11 @@ def _friction_fields() -> dict[str, tuple[type, Any]]:
     return fields | {name: (float, info) for name, info in _FRICTION_TAIL.items()}
 
 
-#: Friction acting on the mass: Coulomb (eq. 2), LuGre (eqs. 68-70) and variants, with
-#: the parameters that the models of fcomp.model.friction declare.
-Friction = create_model("Friction", __base__=_FrictionBlock, __module__=__name__,
-                        **_friction_fields())
-Friction.__doc__ = ("Friction acting on the mass: Coulomb (eq. 2), LuGre (eqs. 68-70) and "
-                    "variants, with the parameters the models of fcomp.model.friction declare.")
+Friction = create_model(
+    "Friction", __base__=_FrictionBlock, __module__=__name__,
+    __doc__="Friction acting on the mass: Coulomb (eq. 2), LuGre (eqs. 68-70) and variants, "
+            "with the parameters the models of fcomp.model.friction declare.",
+    **_friction_fields())
 
 
 class Controller(BaseModel):

@@ -202,9 +202,9 @@ def c_callback(fn, sig, key: str):
     """``fn`` compiled as a C callback of signature ``sig`` (``numba.cfunc``), cached on disk
     under ``key`` besides numba's own key: numba keys a closure by the names of what it
     closes over, not by their code, so ``key`` carries the text of that code (the module of
-    a friction model of one's own, fcomp.sim.packing). Its numba type is a first-class
-    function of ``sig``, the same for every callback of that signature, so that a kernel
-    taking one compiles once for all of them."""
+    a friction model of one's own, fcomp.sim.packing). Compiled code calls it at its
+    address (:func:`callback_address`, :func:`call_law`), an integer whatever the callback,
+    so that a kernel that takes one compiles once for all of them."""
     from numba.core.ccallback import CFunc
 
     if numba.config.DISABLE_JIT:  # the Python function itself
@@ -240,8 +240,10 @@ def _call_law(law, what, Fc, d, v, u, z, p):
     """The C callback ``law`` (an address, :func:`callback_address`, of a callback of
     signature float64(int64, float64 x 5, uint64)) called with ``what, Fc, d, v, u, z`` and
     the address of a copy of the tuple ``p`` on this function's stack: a plain indirect
-    call. ``law`` None is no callback: NaN, and numba prunes the call away for an argument
-    typed None, so that a kernel specialised for a ``p`` without a callback calls none."""
+    call. ``law`` None is no callback: NaN, and numba prunes the indirect call away for an
+    argument typed None. A kernel specialised for a ``p`` without a callback still calls
+    this function in the branch of the codes of models from outside, which its runs never
+    take; the step loop of a built-in run holds no indirect call."""
     if law is None:
         return math.nan
     return _call_c(law, what, Fc, d, v, u, z, _stack_slot(p))

@@ -111,9 +111,9 @@ def _callback(address):
 
 def _outside_law(p: SimParams):
     """The address of the callback of a model from outside the package; None for a
-    built-in, whose runs the kernels then compile without any callback (fcomp.sim.jit.
-    call_law). The kernels are thus compiled once for the built-in models and, on the
-    first run of a model from outside, once for all such models."""
+    built-in, for whose runs the kernels are compiled without an indirect call
+    (fcomp.sim.jit.call_law). The kernels are thus compiled once for the built-in models
+    and, on the first run of a model from outside, once for all such models."""
     if not is_outside(p.friction.model):
         return None
     return callback_address(outside_law(p.friction.model))

@@ -65,9 +65,9 @@ def resolve(name: str) -> FrictionModel:
 def outside(path: str) -> FrictionModel:
     """The ``MODEL`` of the module ``path`` (``mymodels.dahl``), importable from sys.path
     or from the current directory. Importing it runs its code. Raises ValueError, with one
-    line that says why, when it cannot be imported, defines no FrictionModel, or brings
-    parameters of its own (a model outside fcomp reads the friction.* parameters that
-    fcomp's models declare)."""
+    line that says why, when it cannot be imported, defines no FrictionModel, declares a
+    model that can stick without its slide law, or brings parameters of its own (a model
+    outside fcomp reads the friction.* parameters that fcomp's models declare)."""
     if os.getcwd() not in sys.path and "" not in sys.path:
         sys.path.append(os.getcwd())
     try:

@@ -7,7 +7,8 @@ built from the declarations, so that adding a module there adds its branch here.
 A model's laws (``force``, ``slide``, ``level``) are inlined into the kernels' right-hand
 sides, as a hand-written branch would be; the other functions of its module and ``sgn``
 are compiled once each and called (:func:`fcomp.sim.jit.compiled_law`), as the kernels
-call any small ``@njit`` function, which keeps the kernels' compile time where it was.
+call any small ``@njit`` function: inlined at every call site as well, they lengthened
+the kernels' cold compile from 65 s to 72 s.
 
 All forces in N, velocities in m/s. ``sgn(0) = 0`` as in Simulink's Coulomb and Viscous
 Friction block, which the paper used for Table 2.
@@ -54,7 +55,8 @@ OUTSIDE_FIRST, OUTSIDE_LAST = min(OUTSIDE_CODES.values()), max(OUTSIDE_CODES.val
 #: tuple) -> the value ``what`` asks for (WHAT_*). The kernels read the callback's address,
 #: an integer field of their parameter tuple, and call it (fcomp.sim.jit.call_law), so they
 #: compile once for all such models and load from numba's cache for any of them. For a
-#: built-in model that field is None, and the kernels are specialised without any call.
+#: built-in model that field is None, and the kernels are specialised without an indirect
+#: call (fcomp.sim.jit.call_law).
 OUTSIDE_SIG = "float64(int64, float64, float64, float64, float64, float64, uint64)"
 #: What the callback returns: F and dz/dt of ``force``, F of ``slide`` (a model that slides
 #: in a direction mode can stick, and then has no bristle state), and h(v) of ``level``.
