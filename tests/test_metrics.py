@@ -176,3 +176,66 @@ def test_params_metric_defaults_are_the_documented_convention():
         simulate({"solver.horizon": 3.0}), m)  # the default of result_metrics
     assert (m.signal, m.rise_low, m.rise_high, m.settle_band, m.relative_to,
             m.final_window) == ("x", 0.1, 0.9, 0.02, "final", 0.0)
+
+
+def _plain_metrics(t, y, r, x, e, conv, amplitude, start):
+    """The module docstring's definitions written plainly (masks, index lists, a fresh
+    array per step, np.trapezoid), the oracle of step_metrics' buffer-saving code."""
+    keep = t >= start
+    ts, ys = t[keep] - start, y[keep]
+    y_ss = float(ys[-1]) if conv.final_window <= 0 else float(
+        np.mean(ys[ts >= ts[-1] - conv.final_window]))
+    y_ref = y_ss if conv.relative_to == "final" else amplitude
+    sign = 1.0 if y_ref >= 0 else -1.0
+    yr, ysr = sign * ys, sign * y_ref
+
+    def crossing(level):
+        above = np.flatnonzero(yr >= level)
+        if above.size == 0:
+            return math.nan
+        j = int(above[0])
+        if j == 0:
+            return float(ts[0])
+        return float(ts[j - 1] + (level - yr[j - 1]) / (yr[j] - yr[j - 1]) * (ts[j] - ts[j - 1]))
+
+    rise = (crossing(conv.rise_high * ysr) - crossing(conv.rise_low * ysr)) if ysr > 0 else math.nan
+    tol = conv.settle_band * abs(ysr)
+    dev = np.abs(yr - ysr)
+    outside = np.flatnonzero(dev > tol)
+    if outside.size == 0:
+        settle = float(ts[0])
+    elif outside[-1] == len(yr) - 1:
+        settle = math.nan
+    else:
+        j = int(outside[-1])
+        settle = float(ts[j] + (dev[j] - tol) / (dev[j] - dev[j + 1]) * (ts[j + 1] - ts[j]))
+        settle = settle if settle <= ts[-1] - conv.settle_hold else math.nan
+    peak_j = int(np.argmax(yr))
+    return {"rise_time": rise, "settling_time": settle, "steady_state": y_ss,
+            "overshoot": max(0.0, 100.0 * (yr[peak_j] - ysr) / abs(ysr)) if ysr else math.nan,
+            "peak": float(ys[peak_j]), "peak_time": float(ts[peak_j]),
+            "iae": float(np.trapezoid(np.abs(r - x), t)), "final_abs_e": float(abs(e[-1]))}
+
+
+@pytest.mark.parametrize("amplitude, start", [(1.0, 0.0), (-1.0, 0.0), (2.0, 0.75)])
+@pytest.mark.parametrize("conv", [
+    Metrics(settle_band=0.01),
+    Metrics(relative_to="reference", final_window=1.0, signal="x_o"),
+    Metrics(rise_low=0.05, rise_high=0.95, settle_hold=0.0),
+])
+def test_step_metrics_equal_the_plain_formulas_bit_for_bit(conv, amplitude, start):
+    """step_metrics works in views and reused buffers; its values must be exactly those of
+    the definitions (a closed-loop LuGre run with its measurement noise, so that the
+    response crosses its band many times), not merely close to them."""
+    p = {"friction.model": "lugre", "measurement.delay": 0.2, "solver.horizon": 8.0,
+         "solver.step": 1e-4, "solver.method": "rk4_lugre_exp",
+         "reference.amplitude": amplitude, "reference.start": start}
+    res = simulate(make_params(p))
+    assert res.status == "ok"
+    d = res.data
+    args = (d["t"], d[conv.signal], d["r"], d["x"], d["e"], conv, amplitude, start)
+    got, want = step_metrics(*args), _plain_metrics(*args)
+    assert got.keys() == want.keys()
+    for k in want:
+        assert got[k] == want[k] or (math.isnan(got[k]) and math.isnan(want[k])), k
+    assert not math.isnan(got["rise_time"])  # compared as numbers, not NaN with NaN

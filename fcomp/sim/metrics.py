@@ -53,10 +53,10 @@ RESPONSE_COLUMNS = ("t", "r", "x", "x_o", "e")
 
 def _first_crossing(t: np.ndarray, y: np.ndarray, level: float) -> float:
     """First instant at which y reaches level (upward), linearly interpolated; NaN if never."""
-    above = np.flatnonzero(y >= level)
-    if above.size == 0:
+    above = y >= level
+    j = int(np.argmax(above))  # the first True (argmax of a boolean array stops there)
+    if not above[j]:
         return math.nan
-    j = int(above[0])
     if j == 0:
         return float(t[0])
     y0, y1 = y[j - 1], y[j]
@@ -76,11 +76,12 @@ def settling_time(t: np.ndarray, y: np.ndarray, y_ref: float, band: float = 0.02
     """Instant after which |y - y_ref| <= band*|y_ref| for good; NaN if that instant is
     later than ``hold`` seconds before the end (or the end is outside the band)."""
     tol = band * abs(y_ref)
-    dev = np.abs(y - y_ref)
-    outside = np.flatnonzero(dev > tol)
-    if outside.size == 0:
+    dev = np.subtract(y, y_ref)
+    np.abs(dev, out=dev)  # in place: see step_metrics
+    outside = dev > tol
+    if not outside.any():
         return float(t[0])
-    j = int(outside[-1])
+    j = len(y) - 1 - int(np.argmax(outside[::-1]))  # the last sample outside the band
     if j == len(y) - 1:
         return math.nan
     d0, d1 = dev[j], dev[j + 1]  # leaves the outside region between samples j and j+1
@@ -97,13 +98,20 @@ def steady_state(t: np.ndarray, y: np.ndarray, window: float = 0.0) -> float:
 
 def step_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray, x: np.ndarray, e: np.ndarray,
                  conv: Metrics, amplitude: float = 1.0, start: float = 0.0) -> dict[str, float]:
-    """All metrics of METRIC_NAMES for one response (see the module docstring)."""
-    keep = t >= start
-    ts, ys = t[keep] - start, y[keep]
+    """All metrics of METRIC_NAMES for one response (see the module docstring); ``t`` is
+    increasing, as a log's time column is.
+
+    Written for a log of some 40,000 samples, which a sweep measures once per run: the
+    samples from ``start`` on are views, not copies, and no two large temporaries are
+    alive at once (each fresh one of a few hundred kB can cost more in page faults than
+    the arithmetic, when the allocator has just given the last one back to the system).
+    The values are those of the plain formulas, bit for bit (tests/test_metrics.py)."""
+    i0 = int(np.searchsorted(t, start, side="left"))  # the first sample with t >= start
+    ts, ys = (t[i0:] - start if start else t[i0:]), y[i0:]
     y_ss = steady_state(ts, ys, conv.final_window)
     y_ref = y_ss if conv.relative_to == "final" else amplitude
     sign = 1.0 if y_ref >= 0 else -1.0  # metrics of a negative step on the mirrored response
-    yr, ysr = sign * ys, sign * y_ref
+    yr, ysr = (ys if sign > 0 else -ys), sign * y_ref
     peak_j = int(np.argmax(yr))
     return {
         "rise_time": rise_time(ts, yr, ysr, conv.rise_low, conv.rise_high),
@@ -112,9 +120,22 @@ def step_metrics(t: np.ndarray, y: np.ndarray, r: np.ndarray, x: np.ndarray, e: 
         "overshoot": max(0.0, 100.0 * (yr[peak_j] - ysr) / abs(ysr)) if ysr else math.nan,
         "peak": float(ys[peak_j]),
         "peak_time": float(ts[peak_j]),
-        "iae": float(np.trapezoid(np.abs(r - x), t)),
+        "iae": _trapezoid_abs_difference(r, x, t),
         "final_abs_e": float(abs(e[-1])),
     }
+
+
+def _trapezoid_abs_difference(r: np.ndarray, x: np.ndarray, t: np.ndarray) -> float:
+    """The integral of |r - x| over t by the trapezoid rule: ``np.trapezoid(np.abs(r - x),
+    t)`` step for step (differences of t times sums of neighbours, halved, added by
+    NumPy's pairwise sum), in two buffers instead of five."""
+    a = np.subtract(r, x)
+    np.abs(a, out=a)
+    pairs = np.add(a[1:], a[:-1])
+    dt = np.subtract(t[1:], t[:-1], out=a[:-1])  # a is no longer needed
+    np.multiply(dt, pairs, out=pairs)
+    np.divide(pairs, 2.0, out=pairs)
+    return float(np.add.reduce(pairs))
 
 
 def empty_metrics() -> dict[str, float]:
