@@ -638,6 +638,24 @@ def sweep_sections() -> list[str]:
               + (f" {d['other']} is the code before issue 15's work on short runs."
                  if d["other"] == "9f0fa93" else ""), "",
               run_cost_ab.markdown(d), "", textwrap.dedent(COST_NOTES).strip(), ""]
+    metrics_cost = ROOT / "bench" / "results" / "run_cost_metrics_ab.json"
+    if metrics_cost.exists():
+        import run_cost_ab
+
+        d = json.loads(metrics_cost.read_text())
+        L += ["### The metrics in views and reused buffers, against the code before", "",
+              f"From `python bench/run_cost_ab.py --other <checkout of {d['other']}> --json "
+              f"run_cost_metrics_ab.json` (bench/results/run_cost_metrics_ab.json), as "
+              f"above: {d['reps']} fresh processes per checkout, alternating, "
+              f"{d['runs']} Table 2 runs each (medians).", "",
+              run_cost_ab.markdown(d), "", textwrap.dedent(METRICS_COST_NOTES).strip()]
+        this, other = d["median_ms"]["this"], d["median_ms"]["other"]
+        L += [f"- \"all\" against the kernel's own time in the same runs: "
+              f"{100 * this['all'] / this['kernel']:.1f} % of {this['kernel']:.1f} ms "
+              f"({100 * other['all'] / other['kernel']:.1f} % before; issue 23's target is "
+              "10 %). Half of it is the response file, whose cost right after a kernel is "
+              "mostly memory traffic: an uncompressed Arrow IPC file of the same columns, "
+              "with no encoding at all, cost more than half as much when tried.", ""]
     scaling = [ROOT / "bench" / "results" / f"sweep_scaling_{b}.json" for b in ("loky", "dask")]
     scaling = [json.loads(p.read_text()) for p in scaling if p.exists()]
     if scaling:
@@ -701,6 +719,16 @@ COST_NOTES = """
 - "metrics, row, row file" is the fixed cost of a run that issue 15 asked to halve; "all"
   adds the response file and the rest of simulate(), against a kernel of about 50 ms on
   a Table 2 run (section 6).
+"""
+
+METRICS_COST_NOTES = """
+- What changed: fcomp.sim.metrics.step_metrics takes the samples from the step instant
+  as a view, finds crossings with argmax of a boolean array, and computes |y - y_ref|,
+  |r - x| and the IAE's trapezoid rule in place, in two buffers instead of a fresh array
+  per step (tests/test_metrics.py checks its values against the plain formulas, bit for
+  bit). "metrics and row" is the only column whose code changed; the others are the same
+  code in both checkouts, so their ratios show the noise of this shared machine.
+- Section 6's breakdown of a Table 2 run was measured at the code before this change.
 """
 
 SCALING_INTRO = """

@@ -16,7 +16,8 @@ as a sweep in one process does, and times per run (ms, medians over the runs):
 - row: the row file (store.write_run), each in a fresh path, as in a sweep.
 
 The issue's "fixed cost per run (metrics, row, file)" is metrics_row + row. Medians of the
-repetitions' medians are printed and written to bench/results/run_cost_ab.json.
+repetitions' medians are printed and written to bench/results/run_cost_ab.json (or the
+file that ``--json`` names).
 """
 
 from __future__ import annotations
@@ -99,6 +100,9 @@ def main() -> None:
     ap.add_argument("--other", required=True, type=Path)
     ap.add_argument("--reps", type=int, default=5)
     ap.add_argument("--runs", type=int, default=20)
+    ap.add_argument("--json", default="run_cost_ab.json",
+                    help="file name in bench/results/ (docs/performance.md renders "
+                         "run_cost_ab.json, the comparison with 9f0fa93)")
     a = ap.parse_args()
     sides = {"this": ROOT, "other": a.other.resolve()}
     got: dict[str, list[dict[str, float]]] = {k: [] for k in sides}
@@ -117,7 +121,7 @@ def main() -> None:
         print(f"| {name} | " + " | ".join(f"{med[name][k]:.2f}" for k in keys) + " |")
     print("| this / other | " + " | ".join(f"{med['this'][k] / med['other'][k]:.2f}"
                                            for k in keys) + " |")
-    (ROOT / "bench" / "results" / "run_cost_ab.json").write_text(json.dumps(
+    (ROOT / "bench" / "results" / a.json).write_text(json.dumps(
         {"other": _commit(a.other), "this": _commit(ROOT), "reps": a.reps, "runs": a.runs, "median_ms": med,
          "each": got}, indent=1))
 

@@ -312,9 +312,15 @@ _ORACLES = {
 
 
 def test_every_friction_model_has_an_oracle():
-    """A registered model is checked against its equation here or in tests/test_<name>.py."""
-    own = {name for name in FRICTION
-           if (Path(__file__).parent / f"test_{name}.py").is_file()}
+    """A registered model is checked against its equation here or in tests/test_<name>.py,
+    a file that names the model in a config and evaluates the compiled law
+    (friction.friction_force) against its own oracle."""
+    def own_test(name: str) -> bool:
+        path = Path(__file__).parent / f"test_{name}.py"
+        text = path.read_text() if path.is_file() else ""
+        return f'"friction.model": "{name}"' in text and "friction.friction_force(" in text
+
+    own = {name for name in FRICTION if own_test(name)}
     assert set(FRICTION) == set(_ORACLES) | own, set(FRICTION) - set(_ORACLES) - own
 
 

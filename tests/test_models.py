@@ -19,7 +19,7 @@ import pytest
 from fcomp.model.friction import MODELS as FRICTION_MODELS
 from fcomp.model.params import make_params
 from fcomp.model.registry import CHOICES, FRICTION, METHOD
-from fcomp.model.relevance import STICKING_MODELS, unused
+from fcomp.model.relevance import unused
 from fcomp.sim.blocks import friction
 from fcomp.sim.packing import pack
 from fcomp.sim.simulate import simulate
@@ -74,7 +74,6 @@ def test_the_parameters_relevance_calls_unused_do_not_move_the_run(model):
         same = all(np.array_equal(ref[c], run[c]) for c in ("x", "v", "u", "F"))
         assert same == (key in off), (model, key, "unused" if key in off else "used")
     assert set(CHOICES["friction.model"]) == {m.name for m in FRICTION_MODELS}
-    assert set(STICKING_MODELS) == {m.name for m in FRICTION_MODELS if m.static}
 
 
 def test_the_compiled_friction_tables_follow_the_declarations():

@@ -94,3 +94,15 @@ def test_acting_is_flatten_with_the_unused_set_to_none():
     assert view["predictor.name"] is None and view["observer.k"] is None
     assert view["friction.Fc"] == 4.0 and view["friction.v_s"] is None
     assert set(view) == set(flatten(p))
+
+
+@pytest.mark.parametrize("model", list(FRICTION_USES))
+def test_the_stiction_reading_acts_only_under_rk4_events_on_a_model_that_sticks(model):
+    """friction.rest_velocity is read by rk4_events' stuck mode alone: it changes the motion
+    of a model whose declaration has a static level, and nothing of any other."""
+    setting = {"friction.model": model, "solver.method": "rk4_events",
+               "friction.stick_band": 0.05}
+    sticks = FRICTION_BY_NAME[model].static is not None
+    assert ("friction.rest_velocity" in unused(make_params({**SHORT, **setting}))) != sticks
+    same = np.array_equal(_motion(setting), _motion({**setting, "friction.rest_velocity": 0.2}))
+    assert same != sticks, model

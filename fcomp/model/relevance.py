@@ -7,11 +7,11 @@ Parquet, NaN or None in pandas), so that ``df.groupby("predictor.name")`` counts
 in which the predictor acted. A parameter acts on a run when changing it can change the
 motion of the mass or the control force (x, v, u of Figure 1):
 
-- friction: ``none`` uses no friction parameter; ``coulomb`` Fc and its drift (fc_ramp,
-  fc_step, and fc_step_time when fc_step is not 0); ``coulomb_viscous`` also Fv;
-  ``lugre`` Fc, Fs, Fv, v_s, sigma0, sigma1 (eqs. 68-70); ``stick_slip`` Fc, Fs and
-  stick_band; ``rest_velocity`` (the stiction reading) only under ``rk4_events`` with a
-  model that can stick;
+- friction: the parameters the model's declaration lists as used (``uses`` of its module
+  in fcomp/model/friction/; ``lugre``, say, reads Fc, Fs, Fv, v_s, sigma0 and sigma1, eqs.
+  68-70, and ``none`` reads nothing), and with any of them Fc's drift (fc_ramp, fc_step,
+  and fc_step_time when fc_step is not 0); ``rest_velocity`` (the stiction reading) only
+  under ``rk4_events`` with a model that can stick (its declaration's ``static``);
 - observer and predictor: only with ``observer.compensation`` on (without it the estimate
   never reaches u); then ``observer.alpha`` only with g = lncosh, ``observer.mu`` only with
   g = power, ``observer.sign_eps`` only with a sign other than sgn, ``predictor.N`` only
@@ -40,10 +40,6 @@ from fcomp.model.variants import uses
 #: The friction parameters each friction model uses (besides Fc's drift, which every
 #: model with a Coulomb level uses), from its declaration (fcomp.model.friction).
 FRICTION_USES = uses(FRICTION_MODELS)
-
-#: Friction models with a stuck mode (fcomp.sim.blocks.friction.can_stick): the stiction
-#: reading friction.rest_velocity acts on them, under rk4_events.
-STICKING_MODELS = tuple(m.name for m in FRICTION_MODELS if m.static is not None)
 
 #: The parameters each observer function g, sign, predictor and reference reads, from
 #: their declarations (fcomp.model.variants); a parameter of those sections that the
