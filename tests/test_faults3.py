@@ -298,21 +298,20 @@ def _package_copy(tmp_path: Path) -> Path:
     return root
 
 
-def _run_from(root: Path, env: dict | None = None) -> subprocess.CompletedProcess:
+def _env_from(root: Path, env: dict | None = None) -> dict:
     env = {**os.environ, "PYTHONPATH": str(root), **(env or {})}
     env.pop("NUMBA_CACHE_DIR", None)
+    return env
+
+
+def _run_from(root: Path, env: dict | None = None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "fcomp", *RUN_ARGS], capture_output=True,
-                          text=True, env=env, cwd=root, timeout=600)
+                          text=True, env=_env_from(root, env), cwd=root, timeout=600)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("suffix", ["nbi", "1.nbc"])
-def test_a_damaged_numba_cache_is_compiled_again_once(tmp_path, suffix):
-    """The rk4 kernel's cache index (or data file) in the package's __pycache__ cut to half
-    its size: the run says so in one warning line, compiles the kernel again and ends ok;
-    the next run loads the repaired cache in silence (before: an UnpicklingError traceback
-    in every command until someone deleted the files)."""
-    root = _package_copy(tmp_path)
+def _damage(root: Path, suffix: str) -> None:
+    """The rk4 kernel's cache index (``nbi``) or data file (``1.nbc``) in the copy's
+    __pycache__, cut to half its size."""
     from fcomp.sim.kernel import simulate_kernel
 
     line = simulate_kernel.py_func.__code__.co_firstlineno  # numba names its files by it
@@ -320,7 +319,51 @@ def test_a_damaged_numba_cache_is_compiled_again_once(tmp_path, suffix):
         f"kernel.simulate_kernel-{line}.py*.{suffix}")
     data = damaged.read_bytes()
     damaged.write_bytes(data[: len(data) // 2])
-    first = _run_from(root)
+
+
+def _no_cache_place(root: Path, home: Path) -> dict:
+    """The copy's __pycache__ folders and the user's cache folder replaced by files (which
+    stops root as well as anyone); returns the environment of a user with that home."""
+    for cache in root.rglob("__pycache__"):
+        shutil.rmtree(cache)
+        cache.write_text("")
+    home.mkdir()
+    (home / ".cache").write_text("")
+    return {"HOME": str(home), "XDG_CACHE_HOME": str(home / ".cache")}
+
+
+@pytest.fixture(scope="module")
+def first_runs(tmp_path_factory) -> dict[str, tuple[Path, subprocess.CompletedProcess]]:
+    """The first run from each broken cache below, all started at once: each compiles the
+    rk4 kernel, which takes most of a minute, so three at a time on two cores save about a
+    minute of the suite against one after the other. Name -> (package copy, its run)."""
+    setups = {}
+    for suffix in ("nbi", "1.nbc"):
+        root = _package_copy(tmp_path_factory.mktemp(f"damaged-{suffix}"))
+        _damage(root, suffix)
+        setups[suffix] = (root, None)
+    root = _package_copy(tmp_path_factory.mktemp("no-cache"))
+    setups["none"] = (root, _no_cache_place(root, root.parent / "home"))
+    procs = {name: subprocess.Popen([sys.executable, "-m", "fcomp", *RUN_ARGS],
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                    text=True, env=_env_from(root, env), cwd=root)
+             for name, (root, env) in setups.items()}
+    done = {}
+    for name, proc in procs.items():
+        out, err = proc.communicate(timeout=900)
+        done[name] = (setups[name][0],
+                      subprocess.CompletedProcess(proc.args, proc.returncode, out, err))
+    return done
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("suffix", ["nbi", "1.nbc"])
+def test_a_damaged_numba_cache_is_compiled_again_once(first_runs, suffix):
+    """The rk4 kernel's cache index (or data file) in the package's __pycache__ cut to half
+    its size: the run says so in one warning line, compiles the kernel again and ends ok;
+    the next run loads the repaired cache in silence (before: an UnpicklingError traceback
+    in every command until someone deleted the files)."""
+    root, first = first_runs[suffix]
     assert first.returncode == 0 and "Traceback" not in first.stderr, first.stderr
     warned = [line for line in first.stderr.splitlines() if "warning" in line]
     assert len(warned) == 1 and "cache" in warned[0] and "damaged" in warned[0], first.stderr
@@ -332,19 +375,11 @@ def test_a_damaged_numba_cache_is_compiled_again_once(tmp_path, suffix):
 
 
 @pytest.mark.slow
-def test_no_writable_place_for_numba_s_cache_compiles_without_one(tmp_path):
+def test_no_writable_place_for_numba_s_cache_compiles_without_one(first_runs):
     """The package's __pycache__ and the user's cache folder cannot be created (a file is
-    in their place, which stops root as well as anyone): one warning line, then the run
-    compiles without a cache and ends ok (before: 'cannot cache function' in a traceback,
-    in every simulating command)."""
-    root = _package_copy(tmp_path)
-    for cache in root.rglob("__pycache__"):
-        shutil.rmtree(cache)
-        cache.write_text("")
-    home = tmp_path / "home"
-    home.mkdir()
-    (home / ".cache").write_text("")
-    res = _run_from(root, {"HOME": str(home), "XDG_CACHE_HOME": str(home / ".cache")})
+    in their place): one warning line, then the run compiles without a cache and ends ok
+    (before: 'cannot cache function' in a traceback, in every simulating command)."""
+    _, res = first_runs["none"]
     assert res.returncode == 0 and "Traceback" not in res.stderr, res.stderr
     warned = [line for line in res.stderr.splitlines() if "warning" in line]
     assert len(warned) == 1 and "no writable place for numba's cache" in warned[0], res.stderr

@@ -16,6 +16,7 @@ import os
 import shutil
 import subprocess
 import sys
+import uuid
 from pathlib import Path
 
 import numpy as np
@@ -61,9 +62,29 @@ def folder(tmp_path_factory):
     sys.path.remove(str(root))
 
 
+@pytest.fixture(scope="module")
+def compiled(folder):
+    """The kernels for models from outside, rk4's and rk4_events', compiled in two processes
+    at once (as make's install step compiles the built-in ones) into numba's cache, from
+    which this process then loads them: about half a minute less than compiling them here
+    one after the other. A kernel already in the cache makes its process short."""
+    code = ("import sys\nfrom fcomp import simulate\n"
+            f"r = simulate({{**{BASE!r}, 'friction.model': {DAHL!r}, "
+            "'solver.method': sys.argv[1], 'solver.horizon': 0.01, 'solver.step': 1e-4})\n"
+            "assert r.status == 'ok', r.status\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(folder), str(ROOT)])}
+    procs = [subprocess.Popen([sys.executable, "-c", code, method], env=env, cwd=folder,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for method in ("rk4_events", "rk4")]
+    for proc in procs:
+        _, err = proc.communicate(timeout=900)
+        assert proc.returncode == 0, err
+
+
 @pytest.mark.parametrize("method, step", [("rk4", 1e-5), ("rk4_lugre_exp", 1e-4),
                                           ("rk4_events", 1e-4)])
-def test_the_same_file_outside_runs_as_the_built_in_bit_for_bit(folder, method, step):
+def test_the_same_file_outside_runs_as_the_built_in_bit_for_bit(folder, compiled, method,
+                                                                step):
     over = {**BASE, "solver.method": method, "solver.step": step}
     built_in = simulate({**over, "friction.model": "dahl"})
     outside = simulate({**over, "friction.model": DAHL})
@@ -135,12 +156,15 @@ def test_compiled_once_cached_and_compiled_again_when_the_module_changes(tmp_pat
     package = tmp_path / "fcomp_test_outside_edit"
     package.mkdir()
     (package / "__init__.py").write_text("")
-    text = (ROOT / "fcomp" / "model" / "friction" / "dahl.py").read_text()
+    # a comment of its own makes a text that no earlier test session has compiled: the
+    # callback's cache outlives the session, keyed by the text
+    text = ((ROOT / "fcomp" / "model" / "friction" / "dahl.py").read_text()
+            + f"# {uuid.uuid4().hex}\n")
     (package / "dahl.py").write_text(text)
     module = "fcomp_test_outside_edit.dahl"
     first, second = _fresh_process(tmp_path, module), _fresh_process(tmp_path, module)
     assert first["status"] == second["status"] == "ok"
-    assert second["kernel_misses"] == 0
+    assert first["law_hits"] == 0 and second["kernel_misses"] == 0
     assert second["law_hits"] == 1 and second["F"] == first["F"] == pytest.approx(4.0)
     sys.path.insert(0, str(tmp_path))
     try:
