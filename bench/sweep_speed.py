@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -223,6 +224,21 @@ def markdown(d: dict) -> str:
     if "report_s" in d:
         L.append(f"- `fcomp report results` (both paper tables, in a new process, imports "
                  f"included): median {statistics.median(d['report_s']):.2f} s (target < 2 s).")
+    if "date" in d:
+        load = d["load"]
+        L.append(f"- Measured {d['date']}, load average {load[0]:.2f} / {load[1]:.2f} / "
+                 f"{load[2]:.2f} (1 / 5 / 15 min) at the start, {load[3]:.2f} / "
+                 f"{load[4]:.2f} / {load[5]:.2f} at the end.")
+    if d.get("history"):
+        L += ["- The machine's speed moves these figures as much as a change of the code "
+              "does: the ceiling's simulate() calls of Table 3, one process after the "
+              "other, are its own speed at the moment. Earlier measurements and this one:",
+              "", "  | measured | Table 2, 2 workers [s] | Table 3, 2 workers [s] | "
+              "Table 3's simulate() calls, one process after the other [s] |",
+              "  |---|---|---|---|"]
+        for h in [*d["history"], headline(d)]:
+            L.append(f"  | {h['date']} | {h['table2_2']:.2f} | {h['table3_2']:.2f} | "
+                     f"{h['table3_alone']:.2f} |")
     return "\n".join(L)
 
 
@@ -230,6 +246,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
+    load_start = os.getloadavg()
     from fcomp.sim.warm import warm_up
 
     warm_up(None, {"rk4", "rk4_events"})  # both kernels in this process, for 1 worker
@@ -261,7 +278,8 @@ def main() -> None:
                 ceiling[name]["alone"].append(sum(ceiling_walls(path, 1) +
                                                   ceiling_walls(path, 1)))
                 ceiling[name]["pair"].append(max(ceiling_walls(path, 2)))
-    out = {"repeat": args.repeat, "sweeps": {},
+    out = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "repeat": args.repeat,
+           "sweeps": {},
            "per_run_ms_table2": per_run_parts(exps["table2"]),
            "response_file": response_formats(exps["table2"])}
     print(f"median of {args.repeat} interleaved repetitions")
@@ -295,7 +313,26 @@ def main() -> None:
         out["report_s"] = times
         print(f"fcomp report results (both tables, new process): median "
               f"{statistics.median(times):.2f} s")
-    (ROOT / "bench" / "results" / "sweep_speed.json").write_text(json.dumps(out, indent=1))
+    out["load"] = [round(x, 2) for x in (*load_start, *os.getloadavg())]
+    path = ROOT / "bench" / "results" / "sweep_speed.json"
+    out["history"] = history(json.loads(path.read_text())) if path.exists() else []
+    path.write_text(json.dumps(out, indent=1))
+
+
+def headline(d: dict) -> dict:
+    """What a measurement says of the machine and the two paper tables: when, the 2-worker
+    medians, and the ceiling's one-after-the-other time of Table 3's simulate() calls (the
+    machine's own speed at that moment, nothing of a sweep in it)."""
+    sw = d["sweeps"]
+    return {"date": d.get("date", "2026-12-22 12:04 UTC"),  # the first file's commit time
+            "table2_2": sw["table2"]["median_2"], "table3_2": sw["table3"]["median_2"],
+            "table3_alone": statistics.median(sw["table3"]["ceiling_alone_s"])}
+
+
+def history(previous: dict) -> list[dict]:
+    """The headlines of the earlier measurements, the one being replaced last: the same
+    sweeps move with the machine's state, which the ceiling's time shows."""
+    return [*previous.get("history", []), headline(previous)]
 
 
 if __name__ == "__main__":
