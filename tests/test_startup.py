@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import fnmatch
 import json
+import os
 import subprocess
 import sys
 import tomllib
@@ -92,12 +93,15 @@ def test_help_lists_the_choices_and_keeps_brackets():
 
 
 def test_shell_completion_can_be_shown_and_installed():
-    # the console script in a process of its own, as a shell runs it: in this process the
-    # completion machinery reads state that earlier tests leave behind (it exited 1 in the
-    # whole suite and passed alone)
+    # the console script in a process of its own, as a shell runs it. With shellingham
+    # installed, typer makes --show-completion a flag and looks for the shell among the
+    # process's ancestors ("bash" is then an ignored argument), so that the test depended
+    # on what started pytest ("Shell  not supported", exit 1, under a parent that is no
+    # shell); typer's own test switch makes the option take the shell's name instead
     fcomp = Path(sys.executable).with_name("fcomp")
+    env = {**os.environ, "_TYPER_COMPLETE_TEST_DISABLE_SHELL_DETECTION": "1"}
     res = subprocess.run([str(fcomp), "--show-completion", "bash"], capture_output=True,
-                         text=True, timeout=60)
+                         text=True, timeout=60, env=env)
     assert res.returncode == 0 and "complete -o default -F _fcomp_completion fcomp" in res.stdout, \
         res.stderr
     assert "--install-completion" in runner.invoke(app, ["--help"]).output
