@@ -18,6 +18,7 @@ import numpy as np
 
 from fcomp import simulate
 from fcomp.model.friction import MODELS
+from fcomp.model.variants import PREDICTORS
 
 OUT = Path(__file__).resolve().parents[1] / "tests" / "golden" / "kernel_logs.npz"
 TABLE2 = {"controller.Kp": 4.0, "controller.Kv": 20.0, "reference.filter": False,
@@ -102,6 +103,17 @@ for _m in MODELS:
             **TABLE2, "friction.model": _m.name, "predictor.name": "euler",
             "measurement.delay": 0.2, "solver.method": "rk4_events", "solver.step": 2.5e-4,
             "solver.horizon": 2.0}
+
+#: Likewise every predictor that no case above names (fcomp.model.variants.PREDICTORS): one
+#: run under the fixed-step and one under the event method, each at Table 2's settings.
+for _v in PREDICTORS:
+    if not any(over.get("predictor.name", "pade1") == _v.name for over in CONFIGS.values()):
+        CONFIGS[f"coulomb_rk4_{_v.name}"] = {
+            **TABLE2, "friction.model": "coulomb", "predictor.name": _v.name,
+            "solver.step": 5e-4, "solver.horizon": 2.0}
+        CONFIGS[f"events_coulomb_{_v.name}"] = {
+            **TABLE2, "friction.model": "coulomb", "predictor.name": _v.name,
+            "solver.method": "rk4_events", "solver.step": 1e-3, "solver.horizon": 2.0}
 
 
 def main() -> None:

@@ -8,7 +8,8 @@ codes from (tests/test_registry.py checks both). The kernel never sees a string;
 branches on the codes. Adding a friction model is adding its module to
 fcomp.model.friction (docs/model.md, "Adding a friction model"); adding another variant
 means declaring it in fcomp.model.variants, a branch in the block that implements it, and
-its parameters, if it has new ones, in fcomp.model.params.
+its parameters, if it has new ones, in fcomp.model.params; a predictor of the general
+structure is its declaration alone (docs/model.md, "Adding another model choice").
 """
 
 from __future__ import annotations

@@ -12,6 +12,7 @@ fcomp/sim/blocks/.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 
 @dataclass(frozen=True)
@@ -41,20 +42,39 @@ SIGNS = (
     Variant("tanh", 2, ("sign_eps",), "tanh(v_hat / sign_eps)"),
 )
 
+
+def _no_coefficients(T_d: float, coeffs: tuple[float, ...]) -> tuple[float, ...]:
+    return ()
+
+
+@dataclass(frozen=True)
+class Predictor(Variant):
+    """A velocity predictor, with the coefficients c_1..c_n it gives the general structure
+    v_hat = v_o + sum_j c_j D^j v_o (D the filter L(s) of eq. 26; fcomp.sim.blocks.predictor)
+    as a function of the delay T_d the model assumes and of predictor.coeffs. Their number
+    is the predictor's order, the filters it moves; none for exact and none."""
+
+    coefficients: Callable[[float, tuple[float, ...]], tuple[float, ...]] = _no_coefficients
+
+
 #: Velocity predictors producing v_hat from the delayed measurement v_o (Figure 3). All but
 #: exact, none and heun are the general n-th order structure v_hat = v_o + sum c_j L^j v_o
-#: with the filters L(s) of eq. (26) (coefficient N); heun is wired literally as eqs.
-#: (24)-(25).
+#: with the filters L(s) of eq. (26) (coefficient N), and differ by their coefficients
+#: alone; heun is wired literally as eqs. (24)-(25), its c_1 = T_d the inner Euler step's.
 PREDICTORS = (
-    Variant("exact", 0, (), "oracle: v_hat = v (the rows with v(t) exactly known)"),
-    Variant("none", 1, (), "v_hat = v_o (the rows without prediction)"),
-    Variant("euler", 2, ("N",), "eq. (23): c1 = T_d"),
-    Variant("pade1", 3, ("N",), "inverse 1st-order Pade, eq. (28) n = 1: c1 = T_d/2"),
-    Variant("heun", 4, ("N",), "eqs. (24)-(25): the Euler prediction's derivative "
-                               "through its own L(s)"),
-    Variant("pade2", 5, ("N",), "eq. (31) n = 2 (Maclaurin): c = [T_d, T_d^2/2]"),
-    Variant("pade2_eq28", 6, ("N",), "eq. (28) n = 2: c = [T_d/2, T_d^2/12]"),
-    Variant("general", 7, ("N", "coeffs"), "user coefficients c_1..c_n (Figure 3)"),
+    Predictor("exact", 0, (), "oracle: v_hat = v (the rows with v(t) exactly known)"),
+    Predictor("none", 1, (), "v_hat = v_o (the rows without prediction)"),
+    Predictor("euler", 2, ("N",), "eq. (23): c1 = T_d", lambda T_d, c: (T_d,)),
+    Predictor("pade1", 3, ("N",), "inverse 1st-order Pade, eq. (28) n = 1: c1 = T_d/2",
+              lambda T_d, c: (T_d / 2.0,)),
+    Predictor("heun", 4, ("N",), "eqs. (24)-(25): the Euler prediction's derivative "
+                                 "through its own L(s)", lambda T_d, c: (T_d,)),
+    Predictor("pade2", 5, ("N",), "eq. (31) n = 2 (Maclaurin): c = [T_d, T_d^2/2]",
+              lambda T_d, c: (T_d, T_d**2 / 2.0)),
+    Predictor("pade2_eq28", 6, ("N",), "eq. (28) n = 2: c = [T_d/2, T_d^2/12]",
+              lambda T_d, c: (T_d / 2.0, T_d**2 / 12.0)),
+    Predictor("general", 7, ("N", "coeffs"), "user coefficients c_1..c_n (Figure 3)",
+              lambda T_d, c: tuple(c)),
 )
 
 #: Reference signals r(t) entering the reference filter H_p(s), eq. (67); each reads the
@@ -106,5 +126,5 @@ def uses(variants) -> dict[str, tuple[str, ...]]:
     return {v.name: v.uses for v in variants}
 
 
-__all__ = ["Variant", "G_FUNCTIONS", "SIGNS", "PREDICTORS", "REFERENCES", "CONTROLLER_FORMS",
-           "METHODS", "DELAY_INTERPS", "codes", "uses"]
+__all__ = ["Variant", "Predictor", "G_FUNCTIONS", "SIGNS", "PREDICTORS", "REFERENCES",
+           "CONTROLLER_FORMS", "METHODS", "DELAY_INTERPS", "codes", "uses"]

@@ -2,14 +2,11 @@
 
 The general n-th order predictor is v_hat = v_o + sum_j c_j D^j v_o, where D is the filtered
 differentiator L(s) = sN/(s + N) of eq. (26) and D^j a cascade of j such filters (one
-reading of the lost Figure 3; reconstruction.md item 5). The named predictors are
-coefficient vectors over that one structure:
-
-    euler       c = [T_d]                 eq. (23)
-    pade1       c = [T_d/2]               eq. (28), n = 1 (same structure, lower c_1)
-    pade2       c = [T_d, T_d^2/2]        eq. (31), n = 2 (Maclaurin series)
-    pade2_eq28  c = [T_d/2, T_d^2/12]     eq. (28), n = 2 coefficients
-    general     c given by the user
+reading of the lost Figure 3; reconstruction.md item 5). The named predictors (euler,
+eq. 23; pade1, eq. 28 with n = 1; pade2, eq. 31 with n = 2; pade2_eq28; general, the
+user's) are coefficient vectors over that one structure, each declared with its
+coefficients in fcomp.model.variants.PREDICTORS: a predictor of that structure is one
+declaration, and nothing here names it.
 
 ``heun`` is wired literally as eqs. (24)-(25): the Euler prediction v^j = v_o + T_d D v_o is
 differentiated through its own L(s), and v_hat = v_o + T_d/2 (D v_o + D v^j). Its transfer
@@ -23,23 +20,19 @@ import numpy as np
 
 from fcomp.sim.jit import njit
 from fcomp.model.registry import MAX_PREDICTOR_ORDER, PREDICTOR
+from fcomp.model.variants import PREDICTORS
 
 EXACT, NONE, HEUN = PREDICTOR["exact"], PREDICTOR["none"], PREDICTOR["heun"]
 
 
-def _named_coefficients(name: str, T_d: float, coeffs: tuple[float, ...]) -> list[float]:
-    """The coefficient table of the named predictors (its length is the predictor's order).
-    ``heun`` uses c_1 = T_d for its inner Euler prediction, eq. (24)."""
-    return {
-        "exact": [],
-        "none": [],
-        "euler": [T_d],  # eq. (23)
-        "pade1": [T_d / 2.0],  # eq. (28), n = 1
-        "heun": [T_d],  # eq. (24)
-        "pade2": [T_d, T_d**2 / 2.0],  # eq. (31), n = 2
-        "pade2_eq28": [T_d / 2.0, T_d**2 / 12.0],  # eq. (28), n = 2
-        "general": list(coeffs),
-    }[name]
+#: The predictors' declarations (fcomp.model.variants), by name.
+_DECLARED = {v.name: v for v in PREDICTORS}
+
+
+def _named_coefficients(name: str, T_d: float, coeffs: tuple[float, ...]) -> tuple[float, ...]:
+    """The coefficients a predictor declares (its length is the predictor's order);
+    ``heun`` declares c_1 = T_d, its inner Euler prediction's, eq. (24)."""
+    return _DECLARED[name].coefficients(T_d, coeffs)
 
 
 def predictor_coefficients(name: str, T_d: float, coeffs: tuple[float, ...] = ()) -> np.ndarray:
