@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fcomp import simulate
+from fcomp import make_params, simulate
 from fcomp.model.friction import MODELS
 from fcomp.model.variants import PREDICTORS
 
@@ -105,15 +105,22 @@ for _m in MODELS:
             "solver.horizon": 2.0}
 
 #: Likewise every predictor that no case above names (fcomp.model.variants.PREDICTORS): one
-#: run under the fixed-step and one under the event method, each at Table 2's settings.
+#: run under the fixed-step and one under the event method, each at Table 2's settings
+#: (with two coefficients of the pade2 kind at T_d = 0.1 for one that reads
+#: predictor.coeffs).
+_DEFAULT_PREDICTOR = make_params({}).predictor.name
 for _v in PREDICTORS:
-    if not any(over.get("predictor.name", "pade1") == _v.name for over in CONFIGS.values()):
+    if not any(over.get("predictor.name", _DEFAULT_PREDICTOR) == _v.name
+               for over in CONFIGS.values()):
+        _own = {"predictor.name": _v.name}
+        if "coeffs" in _v.uses:
+            _own["predictor.coeffs"] = [0.1, 0.005]
         CONFIGS[f"coulomb_rk4_{_v.name}"] = {
-            **TABLE2, "friction.model": "coulomb", "predictor.name": _v.name,
-            "solver.step": 5e-4, "solver.horizon": 2.0}
+            **TABLE2, "friction.model": "coulomb", **_own, "solver.step": 5e-4,
+            "solver.horizon": 2.0}
         CONFIGS[f"events_coulomb_{_v.name}"] = {
-            **TABLE2, "friction.model": "coulomb", "predictor.name": _v.name,
-            "solver.method": "rk4_events", "solver.step": 1e-3, "solver.horizon": 2.0}
+            **TABLE2, "friction.model": "coulomb", **_own, "solver.method": "rk4_events",
+            "solver.step": 1e-3, "solver.horizon": 2.0}
 
 
 def main() -> None:

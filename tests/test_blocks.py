@@ -27,7 +27,9 @@ from fcomp import make_params, simulate
 from fcomp.model.friction import lugre, stick_slip
 from fcomp.sim.blocks import delay, friction, observer, predictor, reference
 from fcomp.sim.packing import pack
-from fcomp.model.registry import DELAY_INTERP, FRICTION, G_FUNCTION, PREDICTOR, REFERENCE
+from fcomp.model.registry import (DELAY_INTERP, FRICTION, G_FUNCTION, MAX_PREDICTOR_ORDER,
+                                  PREDICTOR, REFERENCE)
+from fcomp.model.variants import PREDICTORS as PREDICTOR_DECLARATIONS
 
 # --------------------------------------------------------------------------------------
 # Velocity predictors
@@ -148,6 +150,27 @@ def test_compiled_predictors_equal_their_python_source():
         predictor.cascade_prediction.py_func(*args), rel=1e-15)
     assert predictor.heun_prediction(0.3, 0.1, 0.4, 0.2, 50.0) == pytest.approx(
         predictor.heun_prediction.py_func(0.3, 0.1, 0.4, 0.2, 50.0), rel=1e-15)
+
+
+def test_declared_coefficients_are_the_papers_and_fit_the_kernel():
+    """Each predictor's declaration (fcomp.model.variants) gives the paper's c_j (to
+    round-off: eq. 28's factorial ratios are computed here, not written as T_d/2) and the
+    order the paper names: eq. (28) n = 1 one filter, n = 2 two; exact and none
+    none; heun one, its filter of D v_o (eq. 24). A declaration over MAX_PREDICTOR_ORDER
+    is refused by name, not by a broadcast error."""
+    co = tuple(paper_coeffs("general", 0.2))
+    for v in PREDICTOR_DECLARATIONS:
+        if v.name in ("exact", "none", "heun"):
+            assert predictor.predictor_order(v.name) == (v.name == "heun")
+            continue
+        want = paper_coeffs(v.name, 0.2)
+        assert predictor.predictor_order(v.name, co) == len(want), v.name
+        got = predictor.predictor_coefficients(v.name, 0.2, co)
+        assert got[: len(want)] == pytest.approx(want, rel=1e-15), v.name
+        assert not got[len(want):].any(), v.name
+    too_long = tuple(range(1, MAX_PREDICTOR_ORDER + 2))
+    with pytest.raises(ValueError, match="MAX_PREDICTOR_ORDER"):
+        predictor.predictor_coefficients("general", 0.2, too_long)
 
 
 @pytest.mark.parametrize("name, bound", [
@@ -313,8 +336,8 @@ _ORACLES = {
 
 def test_every_friction_model_has_an_oracle():
     """A registered model is checked against its equation here or in tests/test_<name>.py,
-    a file that names the model in a config and evaluates the compiled law
-    (friction.friction_force) against its own oracle."""
+    a file whose text names the model in a config and calls the compiled law
+    (friction.friction_force): this reads the file, it cannot judge its oracle."""
     def own_test(name: str) -> bool:
         path = Path(__file__).parent / f"test_{name}.py"
         text = path.read_text() if path.is_file() else ""

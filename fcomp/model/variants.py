@@ -52,15 +52,17 @@ class Predictor(Variant):
     """A velocity predictor, with the coefficients c_1..c_n it gives the general structure
     v_hat = v_o + sum_j c_j D^j v_o (D the filter L(s) of eq. 26; fcomp.sim.blocks.predictor)
     as a function of the delay T_d the model assumes and of predictor.coeffs. Their number
-    is the predictor's order, the filters it moves; none for exact and none."""
+    is the predictor's order, the filters of that structure it moves; none for exact and
+    none. heun, wired as eqs. (24)-(25) rather than through c, declares one: its order."""
 
     coefficients: Callable[[float, tuple[float, ...]], tuple[float, ...]] = _no_coefficients
 
 
 #: Velocity predictors producing v_hat from the delayed measurement v_o (Figure 3). All but
-#: exact, none and heun are the general n-th order structure v_hat = v_o + sum c_j L^j v_o
-#: with the filters L(s) of eq. (26) (coefficient N), and differ by their coefficients
-#: alone; heun is wired literally as eqs. (24)-(25), its c_1 = T_d the inner Euler step's.
+#: exact, none and heun are the general n-th order structure v_hat = v_o + sum c_j D^j v_o
+#: with D the filter L(s) of eq. (26) (coefficient N), and differ by their coefficients
+#: alone; heun is wired literally as eqs. (24)-(25) (its one declared c_1 only sets its
+#: order: the kernel reads T_d itself).
 PREDICTORS = (
     Predictor("exact", 0, (), "oracle: v_hat = v (the rows with v(t) exactly known)"),
     Predictor("none", 1, (), "v_hat = v_o (the rows without prediction)"),

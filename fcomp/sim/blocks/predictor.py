@@ -29,24 +29,22 @@ EXACT, NONE, HEUN = PREDICTOR["exact"], PREDICTOR["none"], PREDICTOR["heun"]
 _DECLARED = {v.name: v for v in PREDICTORS}
 
 
-def _named_coefficients(name: str, T_d: float, coeffs: tuple[float, ...]) -> tuple[float, ...]:
-    """The coefficients a predictor declares (its length is the predictor's order);
-    ``heun`` declares c_1 = T_d, its inner Euler prediction's, eq. (24)."""
-    return _DECLARED[name].coefficients(T_d, coeffs)
-
-
 def predictor_coefficients(name: str, T_d: float, coeffs: tuple[float, ...] = ()) -> np.ndarray:
     """c_1..c_n of the general structure for a named predictor (length MAX_PREDICTOR_ORDER,
-    zero padded)."""
+    zero padded), as its declaration gives them."""
     c = np.zeros(MAX_PREDICTOR_ORDER)
-    vals = _named_coefficients(name, T_d, coeffs)
+    vals = _DECLARED[name].coefficients(T_d, coeffs)
+    if len(vals) > MAX_PREDICTOR_ORDER:
+        raise ValueError(f"predictor {name!r} declares {len(vals)} coefficients; the kernels "
+                         f"hold at most MAX_PREDICTOR_ORDER = {MAX_PREDICTOR_ORDER}")
     c[: len(vals)] = vals
     return c
 
 
 def predictor_order(name: str, coeffs: tuple[float, ...] = ()) -> int:
-    """Number of cascaded L(s) filters the predictor needs."""
-    return len(_named_coefficients(name, 0.0, coeffs))
+    """Number of cascaded L(s) filters of the general structure the predictor moves: the
+    number of coefficients it declares (heun's one is its filter of D v_o)."""
+    return len(_DECLARED[name].coefficients(0.0, coeffs))
 
 
 def transfer_function(name: str, T_d: float, N: float, s, coeffs: tuple[float, ...] = ()):
