@@ -580,13 +580,16 @@ def test_sigint_stops_simulate_in_this_process(method, step):
     on the development machine, so still several times the 0.5 s before the signal on a
     faster one) raises KeyboardInterrupt within a fraction of a second; a wakeup fd set
     before (as an event loop sets one) is restored and gets the signal's byte. The signal
-    comes from another process, as a terminal's does."""
+    comes from another process, as a terminal's does. Python's own SIGINT handler is set
+    for the test: a pytest started with & by a shell without job control inherits SIGINT
+    ignored, and Python then installs no handler (reproduced: the run went to its end)."""
     import socket
 
     from fcomp import simulate
 
     r, w = socket.socketpair()
     w.setblocking(False)
+    previous_handler = signal.signal(signal.SIGINT, signal.default_int_handler)
     previous = signal.set_wakeup_fd(w.fileno())
     params = {"friction.model": "lugre", "solver.method": method, "solver.step": step,
               "solver.horizon": 4.0}
@@ -607,6 +610,7 @@ def test_sigint_stops_simulate_in_this_process(method, step):
         killer.kill()
         killer.wait()
         signal.set_wakeup_fd(previous)
+        signal.signal(signal.SIGINT, previous_handler)
         r.close()
         w.close()
     assert elapsed < 1.5, elapsed

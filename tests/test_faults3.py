@@ -349,10 +349,16 @@ def first_runs(tmp_path_factory) -> dict[str, tuple[Path, subprocess.CompletedPr
                                     text=True, env=_env_from(root, env), cwd=root)
              for name, (root, env) in setups.items()}
     done = {}
-    for name, proc in procs.items():
-        out, err = proc.communicate(timeout=900)
-        done[name] = (setups[name][0],
-                      subprocess.CompletedProcess(proc.args, proc.returncode, out, err))
+    try:
+        for name, proc in procs.items():
+            out, err = proc.communicate(timeout=900)
+            done[name] = (setups[name][0],
+                          subprocess.CompletedProcess(proc.args, proc.returncode, out, err))
+    finally:  # a timeout (or any error) leaves no compiling child behind
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
     return done
 
 

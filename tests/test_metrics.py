@@ -225,8 +225,7 @@ def _plain_metrics(t, y, r, x, e, conv, amplitude, start):
 ])
 def test_step_metrics_equal_the_plain_formulas_bit_for_bit(conv, amplitude, start):
     """step_metrics works in views and reused buffers; its values must be exactly those of
-    the definitions (a closed-loop LuGre run with its measurement noise, so that the
-    response crosses its band many times), not merely close to them."""
+    the definitions (on a closed-loop LuGre run with delay), not merely close to them."""
     p = {"friction.model": "lugre", "measurement.delay": 0.2, "solver.horizon": 8.0,
          "solver.step": 1e-4, "solver.method": "rk4_lugre_exp",
          "reference.amplitude": amplitude, "reference.start": start}
@@ -239,3 +238,5 @@ def test_step_metrics_equal_the_plain_formulas_bit_for_bit(conv, amplitude, star
     for k in want:
         assert got[k] == want[k] or (math.isnan(got[k]) and math.isnan(want[k])), k
     assert not math.isnan(got["rise_time"])  # compared as numbers, not NaN with NaN
+    if conv.relative_to != "reference":  # x_o against r keeps the friction's offset
+        assert not math.isnan(got["settling_time"])

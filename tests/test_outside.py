@@ -76,9 +76,15 @@ def compiled(folder):
     procs = [subprocess.Popen([sys.executable, "-c", code, method], env=env, cwd=folder,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for method in ("rk4_events", "rk4")]
-    for proc in procs:
-        _, err = proc.communicate(timeout=900)
-        assert proc.returncode == 0, err
+    try:
+        for proc in procs:
+            _, err = proc.communicate(timeout=900)
+            assert proc.returncode == 0, err
+    finally:  # a timeout or a failed run leaves no compiling child behind
+        for proc in procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
 
 
 @pytest.mark.parametrize("method, step", [("rk4", 1e-5), ("rk4_lugre_exp", 1e-4),
