@@ -653,9 +653,8 @@ def sweep_sections() -> list[str]:
         L += [f"- \"all\" against the kernel's own time in the same runs: "
               f"{100 * this['all'] / this['kernel']:.1f} % of {this['kernel']:.1f} ms "
               f"({100 * other['all'] / other['kernel']:.1f} % before; issue 23's target is "
-              "10 %). Half of it is the response file, whose cost right after a kernel is "
-              "mostly memory traffic: an uncompressed Arrow IPC file of the same columns, "
-              "with no encoding at all, cost more than half as much when tried.", ""]
+              "10 %). About half of it is the response file (the \"response file\" "
+              "column).", ""]
     scaling = [ROOT / "bench" / "results" / f"sweep_scaling_{b}.json" for b in ("loky", "dask")]
     scaling = [json.loads(p.read_text()) for p in scaling if p.exists()]
     if scaling:
@@ -728,7 +727,6 @@ METRICS_COST_NOTES = """
   per step (tests/test_metrics.py checks its values against the plain formulas, bit for
   bit). "metrics and row" is the only column whose code changed; the others are the same
   code in both checkouts, so their ratios show the noise of this shared machine.
-- Section 6's breakdown of a Table 2 run was measured at the code before this change.
 """
 
 SCALING_INTRO = """
