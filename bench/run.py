@@ -625,11 +625,8 @@ def sweep_sections() -> list[str]:
               f"From `python bench/sweep_speed.py --repeat {d['repeat']}` "
               "(bench/results/sweep_speed.json).", textwrap.dedent(SWEEP_INTRO).strip(), "",
               sweep_speed.markdown(d), textwrap.dedent(SWEEP_NOTES).strip(), ""]
-    cost = ROOT / "bench" / "results" / "run_cost_ab.json"
-    if cost.exists():
-        import run_cost_ab
-
-        d = json.loads(cost.read_text())
+    d = _run_cost(ROOT / "bench" / "results" / "run_cost_ab.json")
+    if d:
         L += ["### A run's cost outside the kernel, against the code before", "",
               f"From `python bench/run_cost_ab.py --other <checkout of {d['other']}>` "
               f"(bench/results/run_cost_ab.json): {d['reps']} fresh processes per checkout, "
@@ -637,18 +634,15 @@ def sweep_sections() -> list[str]:
               "(medians)."
               + (f" {d['other']} is the code before issue 15's work on short runs."
                  if d["other"] == "9f0fa93" else ""), "",
-              run_cost_ab.markdown(d), "", textwrap.dedent(COST_NOTES).strip(), ""]
-    metrics_cost = ROOT / "bench" / "results" / "run_cost_metrics_ab.json"
-    if metrics_cost.exists():
-        import run_cost_ab
-
-        d = json.loads(metrics_cost.read_text())
+              d["table"], "", textwrap.dedent(COST_NOTES).strip(), ""]
+    d = _run_cost(ROOT / "bench" / "results" / "run_cost_metrics_ab.json")
+    if d:
         L += ["### The metrics in views and reused buffers, against the code before", "",
               f"From `python bench/run_cost_ab.py --other <checkout of {d['other']}> --json "
               f"run_cost_metrics_ab.json` (bench/results/run_cost_metrics_ab.json), as "
               f"above: {d['reps']} fresh processes per checkout, alternating, "
               f"{d['runs']} Table 2 runs each (medians).", "",
-              run_cost_ab.markdown(d), "", textwrap.dedent(METRICS_COST_NOTES).strip()]
+              d["table"], "", textwrap.dedent(METRICS_COST_NOTES).strip()]
         this, other = d["median_ms"]["this"], d["median_ms"]["other"]
         L += [f"- \"all\" against the kernel's own time in the same runs: "
               f"{100 * this['all'] / this['kernel']:.1f} % of {this['kernel']:.1f} ms "
@@ -728,6 +722,17 @@ METRICS_COST_NOTES = """
   bit). "metrics and row" is the only column whose code changed; the others are the same
   code in both checkouts, so their ratios show the noise of this shared machine.
 """
+
+def _run_cost(path: Path) -> dict | None:
+    """A bench/run_cost_ab.py results file with its rendered table (key "table"), or None
+    if it is absent."""
+    if not path.exists():
+        return None
+    import run_cost_ab
+
+    d = json.loads(path.read_text())
+    return {**d, "table": run_cost_ab.markdown(d)}
+
 
 SCALING_INTRO = """
 From `python bench/sweep_scaling.py` and `python bench/sweep_scaling.py --backend dask`
