@@ -311,14 +311,23 @@ def _run_from(root: Path, env: dict | None = None) -> subprocess.CompletedProces
 
 def _damage(root: Path, suffix: str) -> None:
     """The rk4 kernel's cache index (``nbi``) or data file (``1.nbc``) in the copy's
-    __pycache__, cut to half its size."""
+    __pycache__, cut to half its size. A checkout that has compiled other versions of the
+    sources holds one data file per version (2.nbc, 3.nbc, ...; a clean clone only 1.nbc),
+    and which one holds today's kernel is the index's to say: all of them are cut, so
+    that the one the run loads is damaged whichever it is."""
     from fcomp.sim.kernel import simulate_kernel
 
     line = simulate_kernel.py_func.__code__.co_firstlineno  # numba names its files by it
-    (damaged,) = (root / "fcomp" / "sim" / "__pycache__").glob(
-        f"kernel.simulate_kernel-{line}.py*.{suffix}")
-    data = damaged.read_bytes()
-    damaged.write_bytes(data[: len(data) // 2])
+    folder = root / "fcomp" / "sim" / "__pycache__"
+    if suffix == "nbi":
+        (damaged,) = folder.glob(f"kernel.simulate_kernel-{line}.py*.nbi")
+        targets = [damaged]
+    else:
+        targets = sorted(folder.glob(f"kernel.simulate_kernel-{line}.py*.*.nbc"))
+        assert targets, folder
+    for damaged in targets:
+        data = damaged.read_bytes()
+        damaged.write_bytes(data[: len(data) // 2])
 
 
 def _no_cache_place(root: Path, home: Path) -> dict:
