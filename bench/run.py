@@ -412,6 +412,9 @@ def c_loop_section() -> list[str]:
         return []
     from c_loop import C_IMPLS as impls, NAMES  # (bench/ is on sys.path)
 
+    both = [c["median_ns_per_step"] for c in d["configurations"]
+            if {"c_fast", "c_fast1"} <= set(c["median_ns_per_step"])]
+    faster = sum(m["c_fast1"] < m["c_fast"] for m in both)
     L = ["### The kernel against hand-written C loops", "",
          f"From `python bench/c_loop.py` (bench/results/c_loop.json, {d['date']}, medians of "
          f"{d['reps']} interleaved repetitions of {d['steps']:,} plain-RK4 steps, thread CPU "
@@ -421,8 +424,10 @@ def c_loop_section() -> list[str]:
          "once per step and once for both delays, and one finiteness test of the state per "
          "step. *C fast, one exp* also takes the observer's g and g' from one exponential "
          "(tanh from the exp of ln cosh): one libm call less per right-hand side, and logs "
-         "that differ from fcomp's by rounding (largest difference below); on the Table 2 "
-         "and Table 3 settings it is nonetheless slower, for a reason not found. "
+         "that differ from fcomp's by rounding (largest difference below); it is faster "
+         f"than C fast in {faster} of the {len(both)} configurations that have both (in the "
+         "first measurement, 2026-12-22 11:21 UTC, it took about twice C fast's time on the "
+         "Table 2 and Table 3 settings, for a reason not found). "
          "*C specialised* and *C run-time* (bench/c_loop/loop.c) follow fcomp's kernel "
          "function for function, with the model choices as preprocessor constants or "
          "branched on at run time (linear delays only). Every log is compared with fcomp's "
