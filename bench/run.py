@@ -455,7 +455,8 @@ def event_cost_section() -> list[str]:
     if d is None:
         return []
     L = ["### The event-located kernel against fixed-step RK4", "",
-         "From `python bench/event_cost.py` (bench/results/event_cost.json): a table's runs "
+         f"From `python bench/event_cost.py` (bench/results/event_cost.json, {d['date']}): "
+         "a table's runs "
          "as its sweep runs them (rk4_events at the committed step) and the same runs under "
          "the fixed-step method at that step (rk4 for Table 2, rk4_lugre_exp for Table 3, "
          "whose stiff bristles plain RK4 cannot take at that step); kernel thread CPU time "
