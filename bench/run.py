@@ -716,8 +716,9 @@ COST_NOTES = """
   file is encoded in memory and written in one call. The metrics and the row cost the
   same as before.
 - "metrics, row, row file" is the fixed cost of a run that issue 15 asked to halve; "all"
-  adds the response file and the rest of simulate(), against a kernel of about 50 ms on
-  a Table 2 run (section 6).
+  adds the response file and the rest of simulate(), to be set against the kernel's own
+  time of a Table 2 run (section 6 gives it as measured there; it moves with the machine
+  as much as these do).
 """
 
 METRICS_COST_NOTES = """
