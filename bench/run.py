@@ -405,6 +405,17 @@ def _bench_result(name: str) -> dict | None:
     return json.loads(path.read_text()) if path.exists() else None
 
 
+def _run_cost(name: str) -> dict | None:
+    """A bench/run_cost_ab.py results file (:func:`_bench_result`) with its rendered table
+    under "table", or None when it has not run."""
+    d = _bench_result(name)
+    if d is None:
+        return None
+    import run_cost_ab  # (bench/ is on sys.path)
+
+    return {**d, "table": run_cost_ab.markdown(d)}
+
+
 def c_loop_section() -> list[str]:
     """fcomp's kernel against the same loop in C, from bench/c_loop.py's JSON."""
     d = _bench_result("c_loop.json")
@@ -631,7 +642,7 @@ def sweep_sections() -> list[str]:
               f"From `python bench/sweep_speed.py --repeat {d['repeat']}` "
               "(bench/results/sweep_speed.json).", textwrap.dedent(SWEEP_INTRO).strip(), "",
               sweep_speed.markdown(d), textwrap.dedent(SWEEP_NOTES).strip(), ""]
-    d = _run_cost(ROOT / "bench" / "results" / "run_cost_ab.json")
+    d = _run_cost("run_cost_ab.json")
     if d:
         L += ["### A run's cost outside the kernel, against the code before", "",
               f"From `python bench/run_cost_ab.py --other <checkout of {d['other']}>` "
@@ -641,7 +652,7 @@ def sweep_sections() -> list[str]:
               + (f" {d['other']} is the code before issue 15's work on short runs."
                  if d["other"] == "9f0fa93" else ""), "",
               d["table"], "", textwrap.dedent(COST_NOTES).strip(), ""]
-    d = _run_cost(ROOT / "bench" / "results" / "run_cost_metrics_ab.json")
+    d = _run_cost("run_cost_metrics_ab.json")
     if d:
         L += ["### The metrics in views and reused buffers, against the code before", "",
               f"From `python bench/run_cost_ab.py --other <checkout of {d['other']}> --json "
@@ -729,17 +740,6 @@ METRICS_COST_NOTES = """
   bit). "metrics and row" is the only column whose code changed; the others are the same
   code in both checkouts, so their ratios show the noise of this shared machine.
 """
-
-def _run_cost(path: Path) -> dict | None:
-    """A bench/run_cost_ab.py results file with its rendered table (key "table"), or None
-    if it is absent."""
-    if not path.exists():
-        return None
-    import run_cost_ab
-
-    d = json.loads(path.read_text())
-    return {**d, "table": run_cost_ab.markdown(d)}
-
 
 SCALING_INTRO = """
 From `python bench/sweep_scaling.py` and `python bench/sweep_scaling.py --backend dask`
