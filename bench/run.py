@@ -390,6 +390,7 @@ def render(res) -> str:
               "20-28 % slower) cost more speed than the target allows."]
     L.append("")
     L += c_loop_section()
+    L += specialise_section(res)
     L += event_cost_section()
     L += convergence_sections()
     L += step_halving_section()
@@ -457,6 +458,60 @@ def c_loop_section() -> list[str]:
                            for i in impls)
         L.append(f"| {c['configuration']} | {m['fcomp']:.0f} | {ns} | {ratio} | {same} |")
     L += [""]
+    return L
+
+
+def specialise_section(res) -> list[str]:
+    """A kernel compiled for one configuration against fcomp's, from bench/specialise.py."""
+    d = _bench_result("specialise.json")
+    if d is None:
+        return []
+    from c_loop import CONFIGS  # (bench/ is on sys.path)
+
+    rows = d["configurations"]
+    cold = res["compile_memory"]["cold"]["first_call"] if res else None
+    L = ["### A kernel compiled for one configuration", "",
+         f"From `python bench/specialise.py` (bench/results/specialise.json, {d['date']}; "
+         f"{d['rounds']} child processes per side, taking turns, each timing {d['reps']} "
+         f"interleaved repetitions of {d['steps']:,} steps against C fast). fcomp's kernel "
+         "branches on the model choices at run time, so that one compile serves every "
+         "configuration. A kernel specialised for one configuration has them as constants, "
+         "and LLVM folds the branches away. *Literal types* is what `fcomp sweep "
+         "--specialise`, `fcomp run --specialise` and `simulate(..., specialise=True)` run "
+         "(fcomp/sim/specialise.py): fcomp's kernel compiled for a parameter tuple whose "
+         "model-choice members are numba literal types, kept by numba's cache for each "
+         "combination of choices. *Constants* is a copy of the package with those reads, "
+         "and the sensor and drift parameters that are 0, written in as numbers, which "
+         "numba prunes before it types the code (a measurement, not an option). Both logs "
+         "equal fcomp's bit for bit. A cold compile is the first call in a fresh cache "
+         "(one run included)"
+         + (f"; fcomp's generic kernel takes {cold:.1f} s (section 4) once for all "
+            "configurations" if cold else "") + ".", "",
+         "| configuration | fcomp / C fast | literal types / C fast | constants / C fast | "
+         "literal types / fcomp | constants / fcomp | cold compile: literal types, constants "
+         "[s] | runs of 40 s that repay the literal compile | logs |",
+         "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lit, con = r["literal"], r["constants"]
+        h = CONFIGS[r["configuration"]]["solver.step"]
+        saved = (r["fcomp"]["ns"] - lit["ns"]) * 1e-9 * round(40.0 / h)
+        repay = f"{lit['cold_compile_s'] / saved:.0f}" if saved > 0 else "never"
+        L.append(f"| {r['configuration']} | {r['fcomp']['over_c_fast']:.2f} | "
+                 f"{lit['over_c_fast']:.2f} | {con['over_c_fast']:.2f} | "
+                 f"{lit['over_fcomp']:.2f} | {con['over_fcomp']:.2f} | "
+                 f"{lit['cold_compile_s']:.1f}, {con['cold_compile_s']:.1f} | {repay} | "
+                 f"{'bit-identical' if r['logs_bit_identical'] else 'differ'} |")
+    lo = min(r["literal"]["over_c_fast"] for r in rows)
+    hi = max(r["literal"]["over_c_fast"] for r in rows)
+    L += ["", f"The specialised kernel runs at {lo:.2f}-{hi:.2f}x C fast, for the one "
+          "combination of model choices it was compiled for. A sweep pays its compile once "
+          "for each combination it holds (in its workers, the first time; each paper table "
+          "varies the predictor), so `--specialise` pays off in a sweep of many runs of few "
+          "combinations: a combination repays its compile after the number of runs in the "
+          "table's second last column. The paper's tables run rk4_events, which the option "
+          "leaves on its one kernel: compiled the same way by hand, once, it gained much "
+          "less per step than the RK4 kernel and compiled for longer (a check, not a "
+          "measurement this file holds).", ""]
     return L
 
 
@@ -779,8 +834,8 @@ NOTES = """
   Measured but not adopted: computing tanh and ln cosh from one expm1 (not faster here,
   and changes the last bits); multiplying by 1/M (no gain); a rolled-up stage loop
   (compiles in a third of the time but runs 20 % slower); compiling one kernel per
-  configuration with the model codes as constants (about 12 % faster, but a cold compile
-  for every combination of friction model, predictor and observer function).
+  configuration with the model codes as constants (measured again on the current kernel
+  in "A kernel compiled for one configuration" above).
 - Two changes of 2026-12-16, each timed with bench/kernel_ab.py against the kernel just
   before it (9 alternating pairs of fresh processes, logs bit-identical): the stop flag
   that Ctrl-C sets, read every 4096 steps, 0.89x (Coulomb) and 0.91x (LuGre) of the time

@@ -139,6 +139,31 @@ def _one_line_warnings():
         yield
 
 
+SPECIALISE_HELP = ("Run rk4 and rk4_lugre_exp on a kernel compiled for each run's model "
+                   "choices: the same numbers, less time per step, a compile of some 20 s "
+                   "for each combination of choices (cached).")
+
+
+@contextlib.contextmanager
+def _specialising(on: bool):
+    """While inside, fcomp.simulate and the workers this process starts run specialised
+    kernels (fcomp.sim.specialise.ENV) when ``on``; the environment is restored after."""
+    if not on:
+        yield
+        return
+    from fcomp.sim.specialise import ENV  # (numba: only when asked for)
+
+    before = os.environ.get(ENV)
+    os.environ[ENV] = "1"
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(ENV, None)
+        else:
+            os.environ[ENV] = before
+
+
 @app.command()
 def sweep(
     config: Annotated[str, typer.Argument(metavar="CONFIG", help=CONFIG_HELP, show_default=False)],
@@ -183,6 +208,8 @@ def sweep(
              "toggled): "
              "metrics.parquet gets each metric's spread, the report prints the range of "
              "the cells that have no single value. 9 or 10 more runs per run.")] = False,
+    specialise: Annotated[bool, typer.Option(
+        "--specialise", help=SPECIALISE_HELP)] = False,
 ) -> None:
     """Run every simulation of CONFIG and write OUT/<name>/metrics.parquet and table.parquet.
 
@@ -193,7 +220,8 @@ def sweep(
     """
     if quiet and verbose:
         _fail("--quiet and --verbose: choose one")
-    with _interrupts("interrupted; finished runs are kept, rerun the same command to resume"):
+    with _interrupts("interrupted; finished runs are kept, rerun the same command to resume"), \
+            _specialising(specialise):
         _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, only, set_,
                        dry_run, quiet, verbose, responses, check_step, check_conditioning,
                        sweep_)
@@ -457,6 +485,8 @@ def run(
     style: Annotated[FigureStyle, typer.Option(help="--plot: " + STYLE_HELP)] = "screen",
     timeseries: Annotated[Optional[Path], typer.Option(
         help="Save the time series (.parquet, .csv, or .mat for MATLAB).")] = None,
+    specialise: Annotated[bool, typer.Option(
+        "--specialise", help=SPECIALISE_HELP)] = False,
 ) -> None:
     """One simulation with overrides; prints its metrics.
 
@@ -494,7 +524,7 @@ def run(
     title = ", ".join([config or "defaults", *([f"case {case}"] if case else []),
                        *(f"{k} = {v}" for k, v in sets.items())])
     with _interrupts():
-        result = simulate(params)
+        result = simulate(params, specialise=specialise)
         try:  # each file whole or not at all (fcomp.sweep.store.atomic_file)
             if timeseries is not None:
                 from fcomp.sim.packing import LOG_MEANING

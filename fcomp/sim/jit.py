@@ -139,10 +139,10 @@ def _cached(dispatcher):
     return dispatcher
 
 
-def in_cache(dispatcher, args: tuple) -> bool:
+def in_cache(dispatcher, args: tuple, types: tuple | None = None) -> bool:
     """Whether numba's cache on disk holds ``dispatcher`` compiled for the types of ``args``
-    from the current source for this machine's CPU, so that a process loads it instead of
-    compiling it.
+    (or for ``types``, numba types, when given) from the current source for this machine's
+    CPU, so that a process loads it instead of compiling it.
 
     Looks the kernel up in the cache's index the way numba does (the index's stamp of the
     source file; a key of the argument types, the CPU and the hash of the function's code)
@@ -153,7 +153,8 @@ def in_cache(dispatcher, args: tuple) -> bool:
         from numba import typeof
         from numba.core.typing.typeof import Purpose
 
-        types = tuple(typeof(a, Purpose.argument) for a in args)
+        if types is None:
+            types = tuple(typeof(a, Purpose.argument) for a in args)
         cache = dispatcher._cache
         name = cache._cache_file._load_index().get(
             cache._index_key(types, dispatcher.targetctx.codegen()))

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from fcomp.sim import kernel
+from fcomp.sim import specialise as specialisation
 from fcomp.sim.packing import LOG_COLUMNS, NLOG, NSTATE, initial_state, log_rows, pack
 from fcomp.model.params import SimParams, make_params
 from fcomp.model.registry import STATUS, STATUS_NAMES
@@ -152,41 +153,62 @@ def kernel_entry(p: SimParams):
 COMPILE_ESTIMATE_S = {"rk4": 25.0, "rk4_lugre_exp": 25.0, "rk4_events": 55.0}
 
 
-def compile_message(method: str) -> str:
-    """What is said, once, before numba compiles ``method``'s kernel."""
+#: Seconds the plain kernel takes to compile for one combination of model choices
+#: (fcomp.sim.specialise; about 20 s in bench/specialise.py, rounded up).
+SPECIALISED_ESTIMATE_S = 25.0
+
+
+def compile_message(method: str, specialised: bool = False) -> str:
+    """What is said, once, before numba compiles ``method``'s kernel (``specialised``: for
+    one combination of model choices, fcomp.sim.specialise)."""
     from fcomp.sim import jit
 
     later = ("once: later runs load it from numba's cache" if jit.caching
              else "in every command: numba has no cache")
+    if specialised:
+        later = ("once for each combination of choices; numba's cache keeps it" if jit.caching
+                 else "in every command: numba has no cache")
+        return (f"fcomp: compiling the {method} kernel for this run's model choices, about "
+                f"{SPECIALISED_ESTIMATE_S:.0f} s ({later})")
     return (f"fcomp: compiling the {method} kernel for this machine, about "
             f"{COMPILE_ESTIMATE_S.get(method, 60.0):.0f} s ({later})")
 
 
-def _print_notice(event: str, method: str, seconds: float) -> None:
+def _print_notice(event: str, method: str, seconds: float, specialised: bool = False) -> None:
     if event == "start":
-        print(compile_message(method), file=sys.stderr, flush=True)
+        print(compile_message(method, specialised), file=sys.stderr, flush=True)
 
 
 #: Told ``("start", method, estimate_s)`` before a kernel compiles and ``("end", method,
-#: seconds)`` after; by default the start is one line on stderr. fcomp.sweep.console.SweepProgress
-#: takes it over while it shows a sweep's progress; None says nothing.
+#: seconds)`` after, with ``specialised=True`` as well for a kernel compiled for one
+#: combination of model choices; by default the start is one line on stderr.
+#: fcomp.sweep.console.SweepProgress takes it over while it shows a sweep's progress; None
+#: says nothing.
 compile_notice: Any = _print_notice
-_checked: set[Any] = set()  # kernel entry points whose cache was looked at in this process
+_checked: set[Any] = set()  # kernels (and specialised signatures) whose cache was looked at
 
 
-def _will_compile(p: SimParams) -> bool:
+def _will_compile(p: SimParams, specialised: bool = False) -> bool:
     """Whether this call compiles ``p``'s kernel: the first call in the process of a kernel
+    (``specialised``: of its signature for ``p``'s model choices, fcomp.sim.specialise)
     that numba's cache does not hold (fcomp.sim.jit.in_cache), with the JIT on."""
     run = kernel_entry(p)
-    if run in _checked:
+    args = types = None
+    if specialised:  # a key of its own per combination of choices (a run packed once more)
+        args = probe_args(p)
+        types = specialisation.signature(args)
+    key = (run, types) if specialised else run
+    if key in _checked:
         return False
-    _checked.add(run)
+    _checked.add(key)
     import numba
 
     if numba.config.DISABLE_JIT:
         return False
     from fcomp.sim import jit
 
+    if specialised:
+        return not jit.in_cache(run, args, types)
     return not jit.in_cache(run, probe_args(p))
 
 
@@ -204,14 +226,24 @@ def new_log(rows: int) -> np.ndarray:
     return np.empty((max(rows, 2), NLOG), order="F")
 
 
-def kernel_call(p: SimParams) -> tuple[Any, tuple]:
+def kernel_call(p: SimParams, specialised: bool = False) -> tuple[Any, tuple]:
     """The kernel entry point of ``p``'s solver method and its arguments (the packed
-    parameters, the initial state, the log to fill), all but the stop flag."""
+    parameters, the initial state, the log to fill), all but the stop flag. With
+    ``specialised``, the entry point compiled for ``p``'s model choices
+    (fcomp.sim.specialise.entry; loaded from numba's cache, or compiled here)."""
     kp = pack(p)
-    return kernel_entry(p), (kp, initial_state(p), new_log(log_rows(kp)))
+    args = (kp, initial_state(p), new_log(log_rows(kp)))
+    run = kernel_entry(p)
+    if specialised:
+        import numba
+
+        if not numba.config.DISABLE_JIT:
+            run = specialisation.entry(run, (*args, stop_flag()))
+    return run, args
 
 
-def simulate(params: SimParams | dict[str, Any] | None = None) -> SimResult:
+def simulate(params: SimParams | dict[str, Any] | None = None, *,
+             specialise: bool | None = None) -> SimResult:
     """Run one closed-loop simulation of Figure 1 and return its time series.
 
     ``params`` is a SimParams, or a dict of dotted overrides of the Table 1 defaults
@@ -225,6 +257,13 @@ def simulate(params: SimParams | dict[str, Any] | None = None) -> SimResult:
     The first call in a process loads the kernel from numba's cache, or compiles it (a
     minute or so after an install that did not warm it), which it says once on stderr
     (:data:`compile_notice`).
+
+    ``specialise=True`` runs rk4 and rk4_lugre_exp on a kernel compiled for this run's
+    model choices (fcomp.sim.specialise): the same numbers bit for bit in less time per
+    step, at a compile of its own for each combination of choices, cached like the
+    kernel (docs/performance.md, "A kernel compiled for one configuration"). None, the
+    default, takes it from the environment: FCOMP_SPECIALISE=1 (what ``fcomp sweep
+    --specialise`` sets for its workers). Other methods ignore it.
 
     Returns a :class:`SimResult`:
 
@@ -256,17 +295,20 @@ def simulate(params: SimParams | dict[str, Any] | None = None) -> SimResult:
 {keys}
     """
     p = params if isinstance(params, SimParams) else make_params(params)
-    notice = compile_notice if _will_compile(p) else None
     method = p.solver.method
+    specialised = specialisation.wanted(specialise) and method in specialisation.METHODS
+    notice = compile_notice if _will_compile(p, specialised) else None
+    told = {"specialised": True} if specialised else {}  # a plain notice takes 3 arguments
     if notice is not None:
-        notice("start", method, COMPILE_ESTIMATE_S.get(method, 60.0))
-    run, args = kernel_call(p)
+        notice("start", method, SPECIALISED_ESTIMATE_S if specialised
+               else COMPILE_ESTIMATE_S.get(method, 60.0), **told)
+    run, args = kernel_call(p, specialised)
     kp, _, log = args
     start = time.perf_counter()
     out = _run_kernel(run, args, kp.n_steps)
     wall = time.perf_counter() - start
     if notice is not None:
-        notice("end", method, wall)
+        notice("end", method, wall, **told)
     rows, status, t_fail = out[:3]
     n_events = int(out[3]) if len(out) > 3 else None
     data = {name: log[:rows, j] for j, name in enumerate(LOG_COLUMNS)}  # contiguous views

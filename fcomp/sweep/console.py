@@ -136,7 +136,8 @@ class SweepProgress:
         if self.mode != "off" and not (message == COMPILING and self.announced):
             self._print(message)
 
-    def compiled(self, event: str, method: str, seconds: float) -> None:
+    def compiled(self, event: str, method: str, seconds: float,
+                 specialised: bool = False) -> None:
         """fcomp.sim.simulate.compile_notice while the progress is shown: the compile line,
         and the time it took, kept out of the estimate."""
         from fcomp.sim.simulate import compile_message
@@ -145,7 +146,7 @@ class SweepProgress:
         if event == "start":
             self.announced = True
             self.compiling_since = now
-            self._print(compile_message(method))
+            self._print(compile_message(method, specialised))
         elif self.compiling_since is not None:
             self.compile_s += now - self.compiling_since
             self.compiling_since = None

@@ -1,0 +1,58 @@
+"""The plain-RK4 kernel compiled for one combination of model choices (``specialise``).
+
+fcomp's kernels branch at run time on the model choices in their parameter tuple
+(fcomp.sim.packing.KernelParams: the friction model's code, the predictor's, the
+observer's g, ...), so that one compile serves every configuration. Compiled instead for a
+tuple type whose model-choice members are numba literal types (``types.literal(code)``),
+the same source sees those choices as constants and LLVM folds the branches on them away.
+The arithmetic is untouched, so the log is the generic kernel's bit for bit
+(tests/test_specialise.py); the time per step and the compile, once for each combination
+a user runs and then kept by numba's cache like any other signature, are measured in
+docs/performance.md ("A kernel compiled for one configuration", bench/specialise.py).
+
+Only the plain kernel (rk4, rk4_lugre_exp) is specialised: the event-located kernel gains
+less and compiles for longer (same section).
+"""
+
+from __future__ import annotations
+
+import os
+
+from numba import typeof, types
+from numba.core.typing.typeof import Purpose
+
+#: The members of the kernel's parameter tuple that choose a model, each an integer code or
+#: a switch: the constants of a specialised kernel. The other integers (n_steps, log_every,
+#: ring_size, measurement_seed, friction_outside_law) are numbers of a run, not choices: as
+#: constants they would compile a kernel for every horizon or seed.
+MODEL_CHOICES = ("friction_model", "controller_form", "reference_kind", "reference_filter",
+                 "observer_g", "observer_compensation", "observer_sign", "projection",
+                 "comp_clip", "predictor_name", "predictor_order", "measurement_interp",
+                 "solver_method")
+#: The methods whose kernel is specialised (fcomp.sim.kernel: rk4 and rk4_lugre_exp).
+METHODS = frozenset({"rk4", "rk4_lugre_exp"})
+#: The environment variable that makes ``specialise`` the default of fcomp.simulate (what
+#: ``fcomp sweep --specialise`` sets for its workers): "1" on, anything else off.
+ENV = "FCOMP_SPECIALISE"
+
+
+def wanted(specialise: bool | None) -> bool:
+    """``specialise``, or when None the default the environment gives (:data:`ENV`)."""
+    return os.environ.get(ENV) == "1" if specialise is None else bool(specialise)
+
+
+def signature(args: tuple) -> tuple:
+    """The numba argument types of a kernel call ``args`` = (parameter tuple, y0, log,
+    stop flag), the parameter tuple's model choices as literal types of their values."""
+    kp = args[0]
+    members = [types.literal(getattr(kp, name)) if name in MODEL_CHOICES else t
+               for name, t in zip(type(kp)._fields, typeof(kp, Purpose.argument).types)]
+    return (types.NamedTuple(members, type(kp)),
+            *(typeof(a, Purpose.argument) for a in args[1:]))
+
+
+def entry(dispatcher, args: tuple):
+    """The entry point of ``dispatcher`` compiled for :func:`signature` of ``args``: loaded
+    from numba's cache, or compiled (and then cached). Call it with arguments of exactly
+    these values: it computes with the model choices it was compiled for."""
+    return dispatcher.compile(signature(args))
