@@ -505,8 +505,9 @@ def specialise_section(res) -> list[str]:
     hi = max(r["literal"]["over_c_fast"] for r in rows)
     L += ["", f"The specialised kernel runs at {lo:.2f}-{hi:.2f}x C fast, for the one "
           "combination of model choices it was compiled for. A sweep pays its compile once "
-          "for each combination it holds (in its workers, the first time; each paper table "
-          "varies the predictor), so `--specialise` pays off in a sweep of many runs of few "
+          "for each combination it holds (in its driver, before the workers start; each "
+          "paper table varies the predictor), so `--specialise` pays off in a sweep of many "
+          "runs of few "
           "combinations: a combination repays its compile after the number of runs in the "
           "table's second last column. The paper's tables run rk4_events, which the option "
           "leaves on its one kernel: compiled the same way by hand, once, it gained much "

@@ -1,4 +1,4 @@
-"""Is a kernel compiled for one configuration worth its compile? Measured, not built in.
+"""Is a kernel compiled for one configuration worth its compile? fcomp's against two builds.
 
     python bench/specialise.py [--reps 7] [--rounds 2] [--steps 400000]
 
@@ -6,7 +6,7 @@ fcomp compiles one plain-RK4 kernel for every configuration: the model choices a
 of its parameter tuple, branched on at run time. A kernel specialised for one
 configuration has them as constants, so that LLVM folds the branches away (what
 bench/c_loop's "C specialised" build does with preprocessor constants). Two ways to build
-one without changing fcomp, side by side with fcomp as it is:
+one, side by side with fcomp's generic kernel:
 
 - *constants*: the package copied into a temporary directory, where every read
   ``p.<field>`` in fcomp/sim of a model choice (friction model, controller form,

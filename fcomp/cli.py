@@ -140,28 +140,8 @@ def _one_line_warnings():
 
 
 SPECIALISE_HELP = ("Run rk4 and rk4_lugre_exp on a kernel compiled for each run's model "
-                   "choices: the same numbers, less time per step, a compile of some 20 s "
-                   "for each combination of choices (cached).")
-
-
-@contextlib.contextmanager
-def _specialising(on: bool):
-    """While inside, fcomp.simulate and the workers this process starts run specialised
-    kernels (fcomp.sim.specialise.ENV) when ``on``; the environment is restored after."""
-    if not on:
-        yield
-        return
-    from fcomp.sim.specialise import ENV  # (numba: only when asked for)
-
-    before = os.environ.get(ENV)
-    os.environ[ENV] = "1"
-    try:
-        yield
-    finally:
-        if before is None:
-            os.environ.pop(ENV, None)
-        else:
-            os.environ[ENV] = before
+                   "choices: the same numbers, less time per step, a compile of some 20-25 s "
+                   "for each combination of choices (cached); also FCOMP_SPECIALISE=1.")
 
 
 @app.command()
@@ -220,17 +200,18 @@ def sweep(
     """
     if quiet and verbose:
         _fail("--quiet and --verbose: choose one")
-    with _interrupts("interrupted; finished runs are kept, rerun the same command to resume"), \
-            _specialising(specialise):
+    with _interrupts("interrupted; finished runs are kept, rerun the same command to resume"):
         _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, only, set_,
                        dry_run, quiet, verbose, responses, check_step, check_conditioning,
-                       sweep_)
+                       sweep_, specialise or None)
 
 
 def _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, only, set_,
                    dry_run, quiet, verbose, responses, check_step, check_conditioning=False,
-                   sweep_=()) -> None:
-    """The work of ``fcomp sweep`` (its options as they came in)."""
+                   sweep_=(), specialise=None) -> None:
+    """The work of ``fcomp sweep`` (its options as they came in; ``specialise`` None: the
+    environment's, fcomp.sim.specialise.ENV)."""
+    from fcomp.sim.specialise import METHODS, wanted
     from fcomp.experiment import config as cfg
     from fcomp.sweep.console import SweepProgress, dry_run as listing
     from fcomp.errors import ParameterError
@@ -256,13 +237,16 @@ def _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, onl
                         else "runs at half the step (--check-step)")
                 typer.echo(f"and {len(checks)} {what}, {to_run} to run")
             return
+        if wanted(specialise) and not any(r.params.solver.method in METHODS for r in exp.runs):
+            typer.echo("fcomp: --specialise changes nothing here: no run uses rk4 or "
+                       "rk4_lugre_exp", err=True)
         mode = "off" if quiet else "bar" if sys.stderr.isatty() else "plain"
         with _one_line_warnings(), SweepProgress(exp, mode, verbose, checks=checks) as shown:
             summary = run_sweep(whole, out, jobs=jobs, backend=backend, force=force,
                                 timeseries=timeseries, scheduler=scheduler,
                                 progress=shown.update, notify=shown.notify, only=selection,
                                 responses=responses, check_step=check_step,
-                                check_conditioning=check_conditioning)
+                                check_conditioning=check_conditioning, specialise=specialise)
     except ParameterError as exc:
         _fail(str(exc))
     typer.echo(_summary_line(summary, len(whole.runs)), err=True)
@@ -365,6 +349,9 @@ def tune(
         exp = select(cfg.load(config), parse_only([*only, *where]))
         spec = TuneSpec(param, bounds[0], bounds[1], log=log, objective=objective, grid=grid,
                         xtol=xtol)
+        if wanted(specialise) and not any(r.params.solver.method in METHODS for r in exp.runs):
+            typer.echo("fcomp: --specialise changes nothing here: no run uses rk4 or "
+                       "rk4_lugre_exp", err=True)
         mode = "off" if quiet else "bar" if sys.stderr.isatty() else "plain"
         with _interrupts("interrupted; finished evaluations are kept, rerun the same command "
                          "to resume"), _one_line_warnings(), \
@@ -524,7 +511,7 @@ def run(
     title = ", ".join([config or "defaults", *([f"case {case}"] if case else []),
                        *(f"{k} = {v}" for k, v in sets.items())])
     with _interrupts():
-        result = simulate(params, specialise=specialise)
+        result = simulate(params, specialise=specialise or None)  # off: the environment's
         try:  # each file whole or not at all (fcomp.sweep.store.atomic_file)
             if timeseries is not None:
                 from fcomp.sim.packing import LOG_MEANING

@@ -1,4 +1,6 @@
-"""Shared fixtures: a small, fast sweep config (Coulomb friction, coarse step, short horizon)."""
+"""Shared fixtures: a small, fast sweep config (Coulomb friction, coarse step, short horizon);
+no FCOMP_SPECIALISE from the shell that started pytest (it would compile a kernel for
+every combination of model choices a test runs, fcomp.sim.specialise)."""
 
 from __future__ import annotations
 
@@ -41,6 +43,11 @@ case = ["exact", "pade1"]
 where = { case = "pade1", "observer.k" = 5, "measurement.delay" = 0.2 }
 set = { "predictor.N" = 1 }
 """
+
+
+@pytest.fixture(autouse=True)
+def _no_specialise_from_the_shell(monkeypatch):
+    monkeypatch.delenv("FCOMP_SPECIALISE", raising=False)
 
 
 @pytest.fixture

@@ -167,10 +167,10 @@ def test_error_runs_are_not_redone_by_a_timeseries_rerun(small_config, tmp_path,
     bad = exp.runs[3].params
     real = task.simulate
 
-    def simulate(params):
+    def simulate(params, **options):
         if params == bad:
             raise RuntimeError("injected")
-        return real(params)
+        return real(params, **options)
 
     monkeypatch.setattr(task, "simulate", simulate)
     out = tmp_path / "out"

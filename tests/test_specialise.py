@@ -16,10 +16,11 @@ import pytest
 from numba import typeof, types
 from typer.testing import CliRunner
 
+import fcomp.sim.jit
 from fcomp import make_params, simulate
 from fcomp.cli import app
+from fcomp.sim import kernel, specialise
 from fcomp.sim import simulate as sim
-from fcomp.sim import specialise
 from fcomp.sim.packing import FIELDS
 
 #: Away from the defaults: LuGre under the exponential bristle step, Pade-2, Hermite
@@ -29,22 +30,75 @@ CASE = {"friction.model": "lugre", "solver.method": "rk4_lugre_exp", "solver.ste
         "observer.a_max": 0.94, "solver.horizon": 3.0}
 
 
+def _literal_signatures() -> set:
+    """The signatures of the RK4 kernel in this process with literal-typed choices."""
+    return {sig for sig in kernel.simulate_kernel.overloads
+            if any(isinstance(t, types.Literal) for t in sig[0].types)}
+
+
 def test_the_specialised_kernel_logs_the_generic_kernels_bits():
     generic = simulate(CASE, specialise=False)
     special = simulate(CASE, specialise=True)
     assert generic.status == special.status == "ok"
     for name, column in generic.data.items():
         assert column.tobytes() == special.data[name].tobytes(), name
+    args = sim.probe_args(make_params(CASE))
+    sig = specialise.signature(args)
+    assert sig in _literal_signatures()  # it did run specialised
+    # the key a later process looks its cache up by is the one this one compiled for
+    assert fcomp.sim.jit.in_cache(kernel.simulate_kernel, args, sig)
 
 
-def test_the_cli_options_give_the_same_numbers():
-    sets = [a for k, v in CASE.items() for a in ("--set", f"{k}={str(v).lower()}")]
-    outs = [CliRunner().invoke(app, ["run", *sets, "--json", *extra])
-            for extra in ([], ["--specialise"])]
+def _spy(monkeypatch) -> list:
+    """The signatures fcomp.sim.specialise.entry is asked for from now on."""
+    asked, real = [], specialise.entry
+
+    def entry(dispatcher, args):
+        asked.append(specialise.signature(args))
+        return real(dispatcher, args)
+
+    monkeypatch.setattr(specialise, "entry", entry)
+    return asked
+
+
+def _sets(case: dict) -> list[str]:
+    return [a for k, v in case.items() for a in ("--set", f"{k}={str(v).lower()}")]
+
+
+@pytest.mark.parametrize("how", ["option", "environment"])
+def test_fcomp_run_specialises_with_the_same_numbers(monkeypatch, how):
+    outs = [CliRunner().invoke(app, ["run", *_sets(CASE), "--json"])]
+    asked = _spy(monkeypatch)
+    if how == "environment":
+        monkeypatch.setenv(specialise.ENV, "1")
+    outs.append(CliRunner().invoke(app, ["run", *_sets(CASE), "--json",
+                                         *(["--specialise"] if how == "option" else [])]))
     assert [o.exit_code for o in outs] == [0, 0], [o.output for o in outs]
     plain, special = (json.loads(o.stdout) for o in outs)
     plain.pop("wall_time"), special.pop("wall_time")
     assert plain == special
+    assert len(asked) == 1
+
+
+def test_a_sweep_specialises_its_runs_with_the_same_numbers(tmp_path, monkeypatch):
+    """In one process (backend sequential), so that the spy sees every run: the model
+    choices of CASE, so that the kernel compiled above serves."""
+    base = ["sweep", "table2", "--only", "case=pade2", "--only", "observer.k=5",
+            "--backend", "sequential", "-q",
+            *_sets({k: v for k, v in CASE.items() if k != "predictor.name"})]
+    outs = [CliRunner().invoke(app, [*base, "--out", str(tmp_path / "plain")])]
+    asked = _spy(monkeypatch)
+    outs.append(CliRunner().invoke(app, [*base, "--out", str(tmp_path / "special"),
+                                         "--specialise"]))
+    assert [o.exit_code for o in outs] == [0, 0], [o.output for o in outs]
+    from fcomp.sweep.store import read_table
+
+    tables = [read_table(tmp_path / side / "table2" / "metrics.parquet")[0]
+              for side in ("plain", "special")]
+    names = ["run_hash", "rise_time", "settling_time", "steady_state", "iae"]
+    plain, special = (t.sort_values("run_hash")[names].reset_index(drop=True) for t in tables)
+    assert len(plain) == 3 and plain.equals(special)
+    assert len(asked) == 3 and len(set(asked)) == 1
 
 
 def test_its_signature_fixes_the_model_choices_and_nothing_else():
@@ -107,9 +161,40 @@ def test_a_specialised_compile_is_announced_once_per_combination(monkeypatch, ca
     assert "for this run's model choices" in lines[0]
 
 
-def test_the_sweep_option_leaves_the_environment_as_it_was(tmp_path, monkeypatch):
-    monkeypatch.delenv(specialise.ENV, raising=False)
-    out = CliRunner().invoke(app, ["sweep", "table2", "--out", str(tmp_path), "--dry-run",
-                                   "--specialise"])
+def test_a_sweep_without_a_plain_rk4_run_says_the_option_changes_nothing(tmp_path):
+    out = CliRunner().invoke(app, ["sweep", "table2", "--out", str(tmp_path), "--specialise",
+                                   "--only", "case=pade1", "--only", "observer.k=5",
+                                   "--only", "measurement.delay=0.1", "-q",
+                                   "--set", "solver.horizon=0.5"])
     assert out.exit_code == 0, out.output
+    assert "--specialise changes nothing here: no run uses rk4" in out.stderr
     assert specialise.ENV not in os.environ
+
+
+def test_the_sweep_driver_compiles_each_combination_once(monkeypatch):
+    """Before workers start (fcomp.sim.warm.warm_specialised): one entry per combination,
+    none for rk4_events."""
+    from fcomp.sim import warm
+
+    asked = []
+    monkeypatch.setattr(specialise, "entry",
+                        lambda dispatcher, args: asked.append(specialise.signature(args)))
+    params = [make_params({**CASE, "observer.k": k}) for k in (1.0, 3.0)]
+    params += [make_params({**CASE, "predictor.name": "euler"}),
+               make_params({"solver.method": "rk4_events"})]
+    assert warm.warm_specialised(params) == 2
+    assert len(asked) == 2 and len(set(asked)) == 2
+
+
+def test_a_cache_that_gives_another_signature_is_not_used(monkeypatch):
+    """numba issue 4807: an index naming another signature's file. The overload numba
+    then registers is not the one asked for, and the generic kernel runs instead."""
+    class Fake:
+        overloads: dict = {}
+
+        def compile(self, sig):
+            return "another combination's kernel"
+
+    fake = Fake()
+    with pytest.warns(RuntimeWarning, match="other model choices"):
+        assert specialise.entry(fake, sim.probe_args(make_params(CASE))) is fake

@@ -139,9 +139,9 @@ def _cached(dispatcher):
     return dispatcher
 
 
-def in_cache(dispatcher, args: tuple, types: tuple | None = None) -> bool:
+def in_cache(dispatcher, args: tuple, sig: tuple | None = None) -> bool:
     """Whether numba's cache on disk holds ``dispatcher`` compiled for the types of ``args``
-    (or for ``types``, numba types, when given) from the current source for this machine's
+    (or for ``sig``, numba types, when given) from the current source for this machine's
     CPU, so that a process loads it instead of compiling it.
 
     Looks the kernel up in the cache's index the way numba does (the index's stamp of the
@@ -153,8 +153,7 @@ def in_cache(dispatcher, args: tuple, types: tuple | None = None) -> bool:
         from numba import typeof
         from numba.core.typing.typeof import Purpose
 
-        if types is None:
-            types = tuple(typeof(a, Purpose.argument) for a in args)
+        types = sig if sig is not None else tuple(typeof(a, Purpose.argument) for a in args)
         cache = dispatcher._cache
         name = cache._cache_file._load_index().get(
             cache._index_key(types, dispatcher.targetctx.codegen()))

@@ -163,11 +163,13 @@ def compile_message(method: str, specialised: bool = False) -> str:
     one combination of model choices, fcomp.sim.specialise)."""
     from fcomp.sim import jit
 
-    later = ("once: later runs load it from numba's cache" if jit.caching
-             else "in every command: numba has no cache")
+    if not jit.caching:
+        later = "in every command: numba has no cache"
+    elif specialised:
+        later = "once for each combination of choices; numba's cache keeps it"
+    else:
+        later = "once: later runs load it from numba's cache"
     if specialised:
-        later = ("once for each combination of choices; numba's cache keeps it" if jit.caching
-                 else "in every command: numba has no cache")
         return (f"fcomp: compiling the {method} kernel for this run's model choices, about "
                 f"{SPECIALISED_ESTIMATE_S:.0f} s ({later})")
     return (f"fcomp: compiling the {method} kernel for this machine, about "
@@ -192,23 +194,23 @@ def _will_compile(p: SimParams, specialised: bool = False) -> bool:
     """Whether this call compiles ``p``'s kernel: the first call in the process of a kernel
     (``specialised``: of its signature for ``p``'s model choices, fcomp.sim.specialise)
     that numba's cache does not hold (fcomp.sim.jit.in_cache), with the JIT on."""
-    run = kernel_entry(p)
-    args = types = None
-    if specialised:  # a key of its own per combination of choices (a run packed once more)
-        args = probe_args(p)
-        types = specialisation.signature(args)
-    key = (run, types) if specialised else run
-    if key in _checked:
-        return False
-    _checked.add(key)
     import numba
 
     if numba.config.DISABLE_JIT:
         return False
+    run = kernel_entry(p)
+    args = sig = None
+    if specialised:  # a key of its own per combination of choices (a run packed once more)
+        args = probe_args(p)
+        sig = specialisation.signature(args)
+    key = (run, sig) if specialised else run
+    if key in _checked:
+        return False
+    _checked.add(key)
     from fcomp.sim import jit
 
     if specialised:
-        return not jit.in_cache(run, args, types)
+        return not jit.in_cache(run, args, sig)
     return not jit.in_cache(run, probe_args(p))
 
 
@@ -230,7 +232,8 @@ def kernel_call(p: SimParams, specialised: bool = False) -> tuple[Any, tuple]:
     """The kernel entry point of ``p``'s solver method and its arguments (the packed
     parameters, the initial state, the log to fill), all but the stop flag. With
     ``specialised``, the entry point compiled for ``p``'s model choices
-    (fcomp.sim.specialise.entry; loaded from numba's cache, or compiled here)."""
+    (fcomp.sim.specialise.entry; loaded from numba's cache, or compiled here), which may be
+    called with these arguments only."""
     kp = pack(p)
     args = (kp, initial_state(p), new_log(log_rows(kp)))
     run = kernel_entry(p)
@@ -262,8 +265,8 @@ def simulate(params: SimParams | dict[str, Any] | None = None, *,
     model choices (fcomp.sim.specialise): the same numbers bit for bit in less time per
     step, at a compile of its own for each combination of choices, cached like the
     kernel (docs/performance.md, "A kernel compiled for one configuration"). None, the
-    default, takes it from the environment: FCOMP_SPECIALISE=1 (what ``fcomp sweep
-    --specialise`` sets for its workers). Other methods ignore it.
+    default, takes it from the environment (FCOMP_SPECIALISE=1 for on). Other methods
+    ignore it.
 
     Returns a :class:`SimResult`:
 

@@ -17,22 +17,21 @@ less and compiles for longer (same section).
 from __future__ import annotations
 
 import os
-
-from numba import typeof, types
-from numba.core.typing.typeof import Purpose
+import warnings
 
 #: The members of the kernel's parameter tuple that choose a model, each an integer code or
 #: a switch: the constants of a specialised kernel. The other integers (n_steps, log_every,
-#: ring_size, measurement_seed, friction_outside_law) are numbers of a run, not choices: as
-#: constants they would compile a kernel for every horizon or seed.
+#: ring_size, measurement_seed) are numbers of a run, not choices: as constants they would
+#: compile a kernel for every horizon or seed (and friction_outside_law, the address of an
+#: outside friction model's callback, keeps its own type).
 MODEL_CHOICES = ("friction_model", "controller_form", "reference_kind", "reference_filter",
                  "observer_g", "observer_compensation", "observer_sign", "projection",
                  "comp_clip", "predictor_name", "predictor_order", "measurement_interp",
                  "solver_method")
 #: The methods whose kernel is specialised (fcomp.sim.kernel: rk4 and rk4_lugre_exp).
 METHODS = frozenset({"rk4", "rk4_lugre_exp"})
-#: The environment variable that makes ``specialise`` the default of fcomp.simulate (what
-#: ``fcomp sweep --specialise`` sets for its workers): "1" on, anything else off.
+#: The environment variable that makes ``specialise`` the default of fcomp.simulate, of
+#: fcomp.sweep.runner.sweep and of the CLI's --specialise: "1" on, anything else off.
 ENV = "FCOMP_SPECIALISE"
 
 
@@ -44,6 +43,9 @@ def wanted(specialise: bool | None) -> bool:
 def signature(args: tuple) -> tuple:
     """The numba argument types of a kernel call ``args`` = (parameter tuple, y0, log,
     stop flag), the parameter tuple's model choices as literal types of their values."""
+    from numba import typeof, types  # (this module's names are read without numba)
+    from numba.core.typing.typeof import Purpose
+
     kp = args[0]
     members = [types.literal(getattr(kp, name)) if name in MODEL_CHOICES else t
                for name, t in zip(type(kp)._fields, typeof(kp, Purpose.argument).types)]
@@ -54,5 +56,21 @@ def signature(args: tuple) -> tuple:
 def entry(dispatcher, args: tuple):
     """The entry point of ``dispatcher`` compiled for :func:`signature` of ``args``: loaded
     from numba's cache, or compiled (and then cached). Call it with arguments of exactly
-    these values: it computes with the model choices it was compiled for."""
-    return dispatcher.compile(signature(args))
+    these values: it computes with the model choices it was compiled for.
+
+    The overload numba registers must be the one asked for. Two processes that cache
+    different signatures of one function at the same moment can leave its index naming one
+    signature's file under the other's key (numba issue 4807), and a specialised kernel
+    loaded so would compute with another combination's choices and say nothing. The
+    sweep compiles every combination in its driver before its workers start, so that this
+    does not happen; should it still, the generic kernel runs (same numbers, its speed),
+    and a warning says so."""
+    sig = signature(args)
+    run = dispatcher.compile(sig)
+    got = dispatcher.overloads.get(tuple(sig))
+    if got is not None and got.entry_point is run:
+        return run
+    warnings.warn("fcomp: numba's cache gave a kernel of other model choices for this run's "
+                  "(its index names another signature's file); the run uses the generic kernel",
+                  RuntimeWarning, stacklevel=2)
+    return dispatcher

@@ -9,6 +9,7 @@ the cache is loaded in a fraction of a second.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
@@ -43,9 +44,39 @@ def warm_up(notify: Callable[[str], None] | None = None,
 
     ``notify`` is told :data:`COMPILING` when numba starts compiling, i.e. when its cache
     cannot serve the kernel (numba's "numba:compile" event fires on cache misses only)."""
-    from numba.core import event
-
     from fcomp.sim.simulate import simulate
+
+    with _telling(notify):
+        for method in sorted(methods):
+            simulate({**WARM_RUN, "solver.method": method}, specialise=False)
+
+
+def warm_specialised(params, notify: Callable[[str], None] | None = None) -> int:
+    """Compile (or load) the specialised kernel (fcomp.sim.specialise) of every combination
+    of model choices among the SimParams ``params`` that use one, one after the other in
+    this process, before any worker starts: workers then load them from the cache, and no
+    two processes write one function's cache at once (fcomp.sim.specialise.entry says why
+    that matters). Returns the number of combinations; ``notify`` as for :func:`warm_up`."""
+    from fcomp.sim import specialise
+    from fcomp.sim.simulate import kernel_entry, probe_args
+
+    seen = set()
+    with _telling(notify):
+        for p in params:
+            if p.solver.method not in specialise.METHODS:
+                continue
+            args = probe_args(p)
+            sig = specialise.signature(args)
+            if sig not in seen:
+                seen.add(sig)
+                specialise.entry(kernel_entry(p), args)
+    return len(seen)
+
+
+@contextlib.contextmanager
+def _telling(notify: Callable[[str], None] | None):
+    """While inside, ``notify(COMPILING)`` once, when numba first starts to compile."""
+    from numba.core import event
 
     class Compiling(event.Listener):
         told = False
@@ -59,8 +90,7 @@ def warm_up(notify: Callable[[str], None] | None = None,
             pass
 
     with event.install_listener("numba:compile", Compiling()):
-        for method in sorted(methods):
-            simulate({**WARM_RUN, "solver.method": method})
+        yield
 
 
 def _warm(method: str) -> float:

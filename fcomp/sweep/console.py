@@ -138,8 +138,9 @@ class SweepProgress:
 
     def compiled(self, event: str, method: str, seconds: float,
                  specialised: bool = False) -> None:
-        """fcomp.sim.simulate.compile_notice while the progress is shown: the compile line,
-        and the time it took, kept out of the estimate."""
+        """fcomp.sim.simulate.compile_notice while the progress is shown: the compile line
+        (of a kernel for one combination of model choices when ``specialised``), and the
+        time it took, kept out of the estimate."""
         from fcomp.sim.simulate import compile_message
 
         now = time.monotonic()

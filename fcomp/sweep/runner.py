@@ -45,7 +45,7 @@ from fcomp.experiment.stepcheck import halved, with_step_diffs
 from fcomp.experiment.layout import CASE, SAMPLE
 from fcomp.experiment.table import paper_layout
 from fcomp.sweep.task import make_row, measured_row, run_one
-from fcomp.sim.warm import cached, warm_up
+from fcomp.sim.warm import cached, warm_specialised, warm_up
 from fcomp.sweep.workers import WorkerDied, children_ignore_ctrl_c, run_alone
 
 
@@ -169,6 +169,7 @@ def execute(
     notify: Callable[[str], None] | None = None,
     responses: bool = True,
     claims: outdir.Claims | None = None,
+    specialise: bool = False,
 ) -> Execution:
     """Simulate every run of ``runs`` that is not yet persisted under ``target`` (one file
     per run, named by its hash) and re-measure those stored under other metric
@@ -178,7 +179,9 @@ def execute(
     called once with ``(0, total, None)`` before anything runs, then after every finished
     run; ``notify`` receives messages such as fcomp.sim.warm.COMPILING; ``jobs`` reads as joblib's
     n_jobs (-1: all cores). ``responses=False`` keeps no response files (a later change of
-    conventions then simulates those runs again instead of re-measuring them)."""
+    conventions then simulates those runs again instead of re-measuring them).
+    ``specialise`` runs rk4 and rk4_lugre_exp on kernels compiled for each combination of
+    model choices (fcomp.sim.specialise), all compiled here before workers start."""
     jobs = effective_jobs(jobs)
     schemas = {r.run_hash: run_schema(r) for r in runs}
     todo_plan = plan(runs, target, force, timeseries, schemas)
@@ -201,7 +204,10 @@ def execute(
     # their start, by most of a second)
     if not processes or not all(cached(m) for m in methods):
         warm_up(notify, methods)
-    work = _Work(target, schemas, force, timeseries, progress, len(todo), responses)
+    if specialise and processes:  # each combination once, here, not in two workers at once
+        warm_specialised([r.params for r in todo], notify)
+    work = _Work(target, schemas, force, timeseries, progress, len(todo), responses,
+                 specialise)
     with contextlib.nullcontext(claims) if claims is not None else outdir.Claims(target) \
             as work.claims, \
             children_ignore_ctrl_c() if processes else contextlib.nullcontext():
@@ -220,6 +226,7 @@ class _Work:
     progress: Progress | None
     total: int
     responses: bool = True
+    specialise: bool = False
     claims: Any = None  # fcomp.sweep.outdir.Claims while computing
     ran: int = 0
     others: int = 0
@@ -257,7 +264,8 @@ def _compute(todo: list[Run], work: _Work, jobs: int, backend: str,
         deferred += skipped
         for r in lost:
             try:
-                row, response, series = run_alone(run_one, r, work.timeseries)
+                row, response, series = run_alone(run_one, r, work.timeseries,
+                                                  work.specialise)
             except WorkerDied as exc:
                 row, response, series = make_row(
                     r, empty_metrics(), "error",
@@ -297,7 +305,7 @@ def _round(runs: list[Run], work: _Work, jobs: int, backend: str, scheduler: str
                 work.others += 1
             else:
                 in_flight[r.run_hash] = r
-                yield joblib.delayed(run_one)(r, work.timeseries)
+                yield joblib.delayed(run_one)(r, work.timeseries, work.specialise)
 
     ctx, n_jobs, close = _backend(min(jobs, len(runs)), backend, scheduler)
     try:
@@ -329,6 +337,7 @@ def sweep(
     responses: bool = True,
     check_step: bool = False,
     check_conditioning: bool = False,
+    specialise: bool | None = None,
 ) -> SweepSummary:
     """Run every run of ``exp`` not yet in ``out/<name>`` (:func:`execute`), then merge
     the tables. ``check_step`` runs each of them again at half its step
@@ -339,10 +348,13 @@ def sweep(
     Failures (diverged or error) of this sweep and of earlier, resumed ones are listed in
     the summary. ``only`` runs a subset (fcomp.experiment.selection); the tables are still those of
     every run of ``exp`` on disk. ``responses=False`` keeps no response files (about 0.1 MB
-    a run at a 1 ms log over 40 s).
+    a run at a 1 ms log over 40 s). ``specialise`` as for :func:`execute`; None takes it
+    from the environment (fcomp.sim.specialise.ENV).
     """
     from fcomp.experiment.selection import select
+    from fcomp.sim.specialise import wanted
 
+    specialise = wanted(specialise)
     start = time.perf_counter()
     whole, exp = exp, select(exp, only or {})
     target = checked_target(out, exp.name, jobs, backend, timeseries)
@@ -353,7 +365,8 @@ def sweep(
         claims.use()
         done = execute(runs, target, jobs=jobs, backend=backend, force=force,
                        timeseries=timeseries, scheduler=scheduler, progress=progress,
-                       notify=notify, responses=responses, claims=claims)
+                       notify=notify, responses=responses, claims=claims,
+                       specialise=specialise)
         df = merge(whole, target)
         lost = _lost(exp.runs, checks, df, target, timeseries)
         again = None
@@ -364,7 +377,7 @@ def sweep(
                           stacklevel=2)
             again = execute(lost, target, jobs=jobs, backend=backend, timeseries=timeseries,
                             scheduler=scheduler, notify=notify, responses=responses,
-                            claims=claims)
+                            claims=claims, specialise=specialise)
             df = merge(whole, target)
             lost = _lost(exp.runs, checks, df, target, timeseries)
     chosen = {r.run_hash for r in exp.runs}

@@ -35,14 +35,15 @@ def measured_row(run: Run, metrics: dict[str, float]) -> dict[str, Any]:
     return row
 
 
-def run_one(run: Run, timeseries: bool = False):
+def run_one(run: Run, timeseries: bool = False, specialise: bool = False):
     """Simulate one run (executed in a worker): returns (its metrics row, the response its
-    metrics need or None, its whole time series when ``timeseries``, else None)."""
+    metrics need or None, its whole time series when ``timeseries``, else None);
+    ``specialise`` as for fcomp.sim.simulate.simulate."""
     start = time.perf_counter()
     series = response = None
     n_events = math.nan
     try:
-        result = simulate(run.params)
+        result = simulate(run.params, specialise=specialise)
         if result.n_events is not None:
             n_events = float(result.n_events)
         metrics = result_metrics(result, run.metrics)
