@@ -349,9 +349,6 @@ def tune(
         exp = select(cfg.load(config), parse_only([*only, *where]))
         spec = TuneSpec(param, bounds[0], bounds[1], log=log, objective=objective, grid=grid,
                         xtol=xtol)
-        if wanted(specialise) and not any(r.params.solver.method in METHODS for r in exp.runs):
-            typer.echo("fcomp: --specialise changes nothing here: no run uses rk4 or "
-                       "rk4_lugre_exp", err=True)
         mode = "off" if quiet else "bar" if sys.stderr.isatty() else "plain"
         with _interrupts("interrupted; finished evaluations are kept, rerun the same command "
                          "to resume"), _one_line_warnings(), \
