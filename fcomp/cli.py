@@ -211,7 +211,7 @@ def _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, onl
                    sweep_=(), specialise=None) -> None:
     """The work of ``fcomp sweep`` (its options as they came in; ``specialise`` None: the
     environment's, fcomp.sim.specialise.ENV)."""
-    from fcomp.sim.specialise import METHODS, wanted
+    from fcomp.sim.specialise import METHODS
     from fcomp.experiment import config as cfg
     from fcomp.sweep.console import SweepProgress, dry_run as listing
     from fcomp.errors import ParameterError
@@ -237,7 +237,7 @@ def _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, onl
                         else "runs at half the step (--check-step)")
                 typer.echo(f"and {len(checks)} {what}, {to_run} to run")
             return
-        if wanted(specialise) and not any(r.params.solver.method in METHODS for r in exp.runs):
+        if specialise and not any(r.params.solver.method in METHODS for r in exp.runs):
             typer.echo("fcomp: --specialise changes nothing here: no run uses rk4 or "
                        "rk4_lugre_exp", err=True)
         mode = "off" if quiet else "bar" if sys.stderr.isatty() else "plain"

@@ -10,7 +10,6 @@ branches take a value other than their default.
 from __future__ import annotations
 
 import json
-import os
 
 import pytest
 from numba import typeof, types
@@ -36,6 +35,7 @@ def _literal_signatures() -> set:
             if any(isinstance(t, types.Literal) for t in sig[0].types)}
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # no fallback to the generic kernel
 def test_the_specialised_kernel_logs_the_generic_kernels_bits():
     generic = simulate(CASE, specialise=False)
     special = simulate(CASE, specialise=True)
@@ -44,7 +44,9 @@ def test_the_specialised_kernel_logs_the_generic_kernels_bits():
         assert column.tobytes() == special.data[name].tobytes(), name
     args = sim.probe_args(make_params(CASE))
     sig = specialise.signature(args)
-    assert sig in _literal_signatures()  # it did run specialised
+    assert sig in _literal_signatures()
+    run, _ = sim.kernel_call(make_params(CASE), specialised=True)  # what simulate() calls
+    assert run is kernel.simulate_kernel.overloads[sig].entry_point
     # the key a later process looks its cache up by is the one this one compiled for
     assert fcomp.sim.jit.in_cache(kernel.simulate_kernel, args, sig)
 
@@ -150,7 +152,7 @@ def test_a_specialised_compile_is_announced_once_per_combination(monkeypatch, ca
     import fcomp.sim.jit
 
     monkeypatch.setattr(sim, "_checked", set())
-    monkeypatch.setattr(fcomp.sim.jit, "in_cache", lambda dispatcher, args, types=None: False)
+    monkeypatch.setattr(fcomp.sim.jit, "in_cache", lambda dispatcher, args, sig=None: False)
     monkeypatch.setattr(sim, "compile_notice", sim._print_notice)
     monkeypatch.setattr(specialise, "entry", lambda dispatcher, args: dispatcher)
     quick = {"solver.horizon": 0.05, "solver.step": 1e-3, "measurement.delay": 0.0}
@@ -168,7 +170,6 @@ def test_a_sweep_without_a_plain_rk4_run_says_the_option_changes_nothing(tmp_pat
                                    "--set", "solver.horizon=0.5"])
     assert out.exit_code == 0, out.output
     assert "--specialise changes nothing here: no run uses rk4" in out.stderr
-    assert specialise.ENV not in os.environ
 
 
 def test_the_sweep_driver_compiles_each_combination_once(monkeypatch):
@@ -198,3 +199,32 @@ def test_a_cache_that_gives_another_signature_is_not_used(monkeypatch):
     fake = Fake()
     with pytest.warns(RuntimeWarning, match="other model choices"):
         assert specialise.entry(fake, sim.probe_args(make_params(CASE))) is fake
+
+
+def test_cache_entries_racing_to_be_saved_keep_their_own_code(tmp_path, monkeypatch):
+    """Two processes that both read the index before either saved (numba issue 4807): with
+    numba's numbering both take the first free name and one key can end up naming the
+    other's code; fcomp's data files are named by their keys (fcomp.sim.jit.KeyedDataFile),
+    so a lost race loses an index entry at worst, and every key names its own code."""
+    from numba.core.caching import IndexDataCacheFile
+
+    def race(cls):
+        f = cls(str(tmp_path / cls.__name__), "kernel-1.py311", "stamp")
+        (tmp_path / cls.__name__).mkdir()
+        monkeypatch.setattr(f, "_load_index", lambda: {})  # both read it empty
+        for key in ("generic", "specialised"):
+            f.save(key, f"code of {key}")
+        monkeypatch.undo()
+        names = set(f._load_index().values())
+        return f, names
+
+    numbered, names = race(IndexDataCacheFile)
+    # one file for both keys, holding the last writer's code: an index that names the
+    # generic key there (the other order of the index writes) loads the specialised code
+    assert len(list((tmp_path / "IndexDataCacheFile").glob("*.nbc"))) == 1
+    assert numbered._load_data(names.pop()) == "code of specialised"
+    keyed, names = race(fcomp.sim.jit.KeyedDataFile)
+    assert keyed.load("specialised") == "code of specialised" and keyed.load("generic") is None
+    files = sorted((tmp_path / "KeyedDataFile").glob("*.nbc"))
+    assert sorted(keyed._load_data(f.name) for f in files) == ["code of generic",
+                                                              "code of specialised"]

@@ -34,7 +34,7 @@ from pathlib import Path
 import numba
 from numba import types
 from numba.core import cgutils, sigutils
-from numba.core.caching import FunctionCache
+from numba.core.caching import FunctionCache, IndexDataCacheFile
 from llvmlite import ir
 from numba.extending import intrinsic, overload
 
@@ -78,14 +78,38 @@ def sources_digest(root: Path = Path(__file__).resolve().parents[1]) -> str:
     return h.hexdigest()
 
 
+class KeyedDataFile(IndexDataCacheFile):
+    """numba's index and data files of one function, except that an entry's data file is
+    named by a hash of its key instead of by the first number free in the index.
+
+    With numbers, two processes that save different signatures of one function at once
+    can both take the same name, and the index then holds one signature's code under the
+    other's key (numba issue 4807): a later process would load it and run, say, a kernel
+    specialised for other model choices (fcomp.sim.specialise) in place of the generic
+    one, with nothing to tell. Named by its key, an entry's file holds that key's code
+    only; a lost race loses an index entry, which the next process compiles again. The
+    data are written before the index names them. The cost: a data file of sources that
+    have since changed is not overwritten by a later one, it stays beside it."""
+
+    def save(self, key, data):
+        name = self._data_name_pattern.replace(
+            "{number:d}", hashlib.sha256(repr(key).encode()).hexdigest()[:16])
+        self._save_data(name, data)
+        overloads = self._load_index()
+        overloads[key] = name
+        self._save_index(overloads)
+
+
 class RepairingCache(FunctionCache):
-    """numba's per-function cache, keyed besides by :func:`sources_digest`, except that a
-    cache entry that cannot be read is treated as missing: the function is compiled again
-    and the entry rewritten."""
+    """numba's per-function cache, keyed besides by :func:`sources_digest`, its data files
+    named by their keys (:class:`KeyedDataFile`), except that a cache entry that cannot be
+    read is treated as missing: the function is compiled again and the entry rewritten."""
 
     def __init__(self, py_func, extra_key: str = ""):
         super().__init__(py_func)
         self._extra_key = extra_key
+        self._cache_file = KeyedDataFile(self._cache_path, self._impl.filename_base,
+                                         self._impl.locator.get_source_stamp())
 
     def _index_key(self, sig, codegen):
         return (*super()._index_key(sig, codegen), self._extra_key, sources_digest())

@@ -58,13 +58,14 @@ def entry(dispatcher, args: tuple):
     from numba's cache, or compiled (and then cached). Call it with arguments of exactly
     these values: it computes with the model choices it was compiled for.
 
-    The overload numba registers must be the one asked for. Two processes that cache
-    different signatures of one function at the same moment can leave its index naming one
-    signature's file under the other's key (numba issue 4807), and a specialised kernel
-    loaded so would compute with another combination's choices and say nothing. The
-    sweep compiles every combination in its driver before its workers start, so that this
-    does not happen; should it still, the generic kernel runs (same numbers, its speed),
-    and a warning says so."""
+    The overload numba registers must be the one asked for: a kernel of another
+    combination's choices would compute with those and say nothing. With numba's own
+    naming of data files, two processes that cache different signatures of one function
+    at once can leave its index naming one signature's file under the other's key (numba
+    issue 4807); fcomp's cache names each file by its key (fcomp.sim.jit.KeyedDataFile),
+    and a sweep compiles every combination in its driver before its workers start. Should
+    a wrong overload come back all the same, the generic kernel runs (same numbers, its
+    speed), and a warning says so."""
     sig = signature(args)
     run = dispatcher.compile(sig)
     got = dispatcher.overloads.get(tuple(sig))

@@ -57,9 +57,13 @@ def warm_specialised(params, notify: Callable[[str], None] | None = None) -> int
     this process, before any worker starts: workers then load them from the cache, and no
     two processes write one function's cache at once (fcomp.sim.specialise.entry says why
     that matters). Returns the number of combinations; ``notify`` as for :func:`warm_up`."""
+    import numba
+
     from fcomp.sim import specialise
     from fcomp.sim.simulate import kernel_entry, probe_args
 
+    if numba.config.DISABLE_JIT:
+        return 0
     seen = set()
     with _telling(notify):
         for p in params:
