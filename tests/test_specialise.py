@@ -173,18 +173,25 @@ def test_a_sweep_without_a_plain_rk4_run_says_the_option_changes_nothing(tmp_pat
 
 
 def test_the_sweep_driver_compiles_each_combination_once(monkeypatch):
-    """Before workers start (fcomp.sim.warm.warm_specialised): one entry per combination,
-    none for rk4_events."""
+    """Before workers start (fcomp.sim.warm.warm_specialised): one compile per combination
+    the cache lacks, none for rk4_events, announced once with their number."""
     from fcomp.sim import warm
 
-    asked = []
+    asked, told = [], []
     monkeypatch.setattr(specialise, "entry",
                         lambda dispatcher, args: asked.append(specialise.signature(args)))
     params = [make_params({**CASE, "observer.k": k}) for k in (1.0, 3.0)]
     params += [make_params({**CASE, "predictor.name": "euler"}),
                make_params({"solver.method": "rk4_events"})]
-    assert warm.warm_specialised(params) == 2
+    monkeypatch.setattr(fcomp.sim.jit, "in_cache", lambda dispatcher, args, sig=None: False)
+    assert warm.warm_specialised(params, told.append) == 2
     assert len(asked) == 2 and len(set(asked)) == 2
+    assert len(told) == 1 and told[0].startswith("compiling the rk4 kernel for 2 combinations")
+    cached = specialise.signature(sim.probe_args(params[0]))  # as if the cache held CASE's
+    monkeypatch.setattr(fcomp.sim.jit, "in_cache", lambda dispatcher, args, sig=None:
+                        sig == cached)
+    asked.clear()
+    assert warm.warm_specialised(params) == 1 and len(asked) == 1 and asked[0] != cached
 
 
 def test_a_cache_that_gives_another_signature_is_not_used(monkeypatch):

@@ -52,29 +52,33 @@ def warm_up(notify: Callable[[str], None] | None = None,
 
 
 def warm_specialised(params, notify: Callable[[str], None] | None = None) -> int:
-    """Compile (or load) the specialised kernel (fcomp.sim.specialise) of every combination
-    of model choices among the SimParams ``params`` that use one, one after the other in
-    this process, before any worker starts: workers then load them from the cache, and no
-    two processes write one function's cache at once (fcomp.sim.specialise.entry says why
-    that matters). Returns the number of combinations; ``notify`` as for :func:`warm_up`."""
+    """Compile the specialised kernel (fcomp.sim.specialise) of every combination of model
+    choices among the SimParams ``params`` that numba's cache does not hold, one after the
+    other in this process, before any worker starts: workers then load them from the
+    cache, and no two processes compile one combination at once. ``notify`` is told
+    beforehand how many combinations compile (nothing when none does). Returns that
+    number."""
     import numba
 
-    from fcomp.sim import specialise
-    from fcomp.sim.simulate import kernel_entry, probe_args
+    from fcomp.sim import jit, specialise
+    from fcomp.sim.simulate import SPECIALISED_ESTIMATE_S, kernel_entry, probe_args
 
     if numba.config.DISABLE_JIT:
         return 0
-    seen = set()
-    with _telling(notify):
-        for p in params:
-            if p.solver.method not in specialise.METHODS:
-                continue
+    todo = {}  # signature -> (kernel, arguments), in the order of the runs
+    for p in params:
+        if p.solver.method in specialise.METHODS:
             args = probe_args(p)
             sig = specialise.signature(args)
-            if sig not in seen:
-                seen.add(sig)
-                specialise.entry(kernel_entry(p), args)
-    return len(seen)
+            if sig not in todo and not jit.in_cache(kernel_entry(p), args, sig):
+                todo[sig] = (kernel_entry(p), args)
+    if todo and notify is not None:
+        n = len(todo)
+        notify(f"compiling the rk4 kernel for {n} combination{'s' * (n > 1)} of model choices "
+               f"(about {n * SPECIALISED_ESTIMATE_S:.0f} s, once; numba's cache keeps them)")
+    for run, args in todo.values():
+        specialise.entry(run, args)
+    return len(todo)
 
 
 @contextlib.contextmanager

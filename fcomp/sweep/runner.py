@@ -45,6 +45,7 @@ from fcomp.experiment.stepcheck import halved, with_step_diffs
 from fcomp.experiment.layout import CASE, SAMPLE
 from fcomp.experiment.table import paper_layout
 from fcomp.sweep.task import make_row, measured_row, run_one
+from fcomp.sim.specialise import METHODS
 from fcomp.sim.warm import cached, warm_specialised, warm_up
 from fcomp.sweep.workers import WorkerDied, children_ignore_ctrl_c, run_alone
 
@@ -202,7 +203,9 @@ def execute(
     # compile in this process, once, what workers would otherwise compile each at once; a
     # kernel that numba's cache holds is left to them (loading it here would only delay
     # their start, by most of a second)
-    if not processes or not all(cached(m) for m in methods):
+    if specialise:  # the runs of these methods use kernels of their own (warm_specialised)
+        methods -= METHODS
+    if methods and (not processes or not all(cached(m) for m in methods)):
         warm_up(notify, methods)
     if specialise and processes:  # each combination once, here, not in two workers at once
         warm_specialised([r.params for r in todo], notify)
