@@ -139,6 +139,15 @@ def _one_line_warnings():
         yield
 
 
+def _say_if_no_plain_run(specialise: bool | None, exp) -> None:
+    """One line on stderr when --specialise is given to runs none of which it acts on."""
+    from fcomp.sim.specialise import METHODS
+
+    if specialise and not any(r.params.solver.method in METHODS for r in exp.runs):
+        typer.echo("fcomp: --specialise changes nothing here: no run uses rk4 or "
+                   "rk4_lugre_exp", err=True)
+
+
 SPECIALISE_HELP = ("Run rk4 and rk4_lugre_exp on a kernel compiled for each run's model "
                    "choices: the same numbers, less time per step, a compile of some 20-25 s "
                    "for each combination of choices (cached); also FCOMP_SPECIALISE=1.")
@@ -211,7 +220,6 @@ def _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, onl
                    sweep_=(), specialise=None) -> None:
     """The work of ``fcomp sweep`` (its options as they came in; ``specialise`` None: the
     environment's, fcomp.sim.specialise.ENV)."""
-    from fcomp.sim.specialise import METHODS
     from fcomp.experiment import config as cfg
     from fcomp.sweep.console import SweepProgress, dry_run as listing
     from fcomp.errors import ParameterError
@@ -237,9 +245,7 @@ def _sweep_command(config, out, jobs, backend, scheduler, force, timeseries, onl
                         else "runs at half the step (--check-step)")
                 typer.echo(f"and {len(checks)} {what}, {to_run} to run")
             return
-        if specialise and not any(r.params.solver.method in METHODS for r in exp.runs):
-            typer.echo("fcomp: --specialise changes nothing here: no run uses rk4 or "
-                       "rk4_lugre_exp", err=True)
+        _say_if_no_plain_run(specialise, exp)
         mode = "off" if quiet else "bar" if sys.stderr.isatty() else "plain"
         with _one_line_warnings(), SweepProgress(exp, mode, verbose, checks=checks) as shown:
             summary = run_sweep(whole, out, jobs=jobs, backend=backend, force=force,
@@ -318,6 +324,8 @@ def tune(
     verbose: Annotated[bool, typer.Option(
         "--verbose", "-v", help="A line per finished evaluation with its labels and "
                                 "metrics.")] = False,
+    specialise: Annotated[bool, typer.Option(
+        "--specialise", help=SPECIALISE_HELP)] = False,
 ) -> None:
     """Tune one parameter for every cell of CONFIG; writes OUT/<name>/tuned.parquet.
 
@@ -349,13 +357,15 @@ def tune(
         exp = select(cfg.load(config), parse_only([*only, *where]))
         spec = TuneSpec(param, bounds[0], bounds[1], log=log, objective=objective, grid=grid,
                         xtol=xtol)
+        _say_if_no_plain_run(specialise, exp)
         mode = "off" if quiet else "bar" if sys.stderr.isatty() else "plain"
         with _interrupts("interrupted; finished evaluations are kept, rerun the same command "
                          "to resume"), _one_line_warnings(), \
                 TuneProgress(exp, mode, verbose) as shown:
             summary = run_tune(exp, spec, out, jobs=jobs, backend=backend,
                                scheduler=scheduler, force=force, progress=shown.step,
-                               notify=shown.notify, other="replace" if replace else "refuse")
+                               notify=shown.notify, other="replace" if replace else "refuse",
+                               specialise=specialise or None)
     except ParameterError as exc:
         _fail(str(exc))
     typer.echo(render_tuned(summary.table, summary.meta, format, width or None), nl=False)

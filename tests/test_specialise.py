@@ -235,3 +235,19 @@ def test_cache_entries_racing_to_be_saved_keep_their_own_code(tmp_path, monkeypa
     files = sorted((tmp_path / "KeyedDataFile").glob("*.nbc"))
     assert sorted(keyed._load_data(f.name) for f in files) == ["code of generic",
                                                               "code of specialised"]
+
+
+def test_a_tuning_specialises_its_evaluations(tmp_path, monkeypatch):
+    """fcomp tune --specialise (here the library call, in one process): every evaluation
+    runs on the kernel of CASE's model choices."""
+    from fcomp.experiment import config as cfg
+    from fcomp.experiment.selection import select
+    from fcomp.studies import tune
+
+    base = {k: v for k, v in CASE.items() if k != "predictor.name"}
+    exp = select(cfg.load("table2", base=base), {"case": ["pade2"],
+                                                  "measurement.delay": [0.1]})
+    asked = _spy(monkeypatch)
+    spec = tune.TuneSpec("observer.k", 1.0, 5.0, grid=3, maxiter=2, xtol=0.5)
+    summary = tune.tune(exp, spec, tmp_path, backend="sequential", specialise=True)
+    assert summary.ran > 0 and len(asked) == summary.ran and len(set(asked)) == 1

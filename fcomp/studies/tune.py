@@ -246,6 +246,7 @@ def tune(
     progress: Callable[[int, int, int, dict | None, dict], None] | None = None,
     other: str = "replace",
     notify: Callable[[str], None] | None = None,
+    specialise: bool | None = None,
 ) -> TuneSummary:
     """Tune ``spec.param`` for every run of ``exp``; writes ``out/<name>/tuned.parquet``
     with the provenance of fcomp.sweep.provenance.
@@ -259,7 +260,11 @@ def tune(
 
     ``progress(round, done, total, row, labels)`` is called as evaluations of a round
     finish (``row`` None at the start of a round), ``notify`` with the runner's messages
-    (a kernel compiling)."""
+    (a kernel compiling). ``specialise`` as for fcomp.sweep.runner.sweep (None: the
+    environment's, fcomp.sim.specialise.ENV)."""
+    from fcomp.sim.specialise import wanted
+
+    specialise = wanted(specialise)
     start = time.perf_counter()
     check_spec(spec)
     if other not in ("replace", "refuse"):
@@ -273,12 +278,13 @@ def tune(
     with outdir.Claims(target) as claims:
         claims.use()
         return _tune(exp, spec, target, jobs, backend, scheduler, force, progress, notify,
-                     claims, start, meta, previous)
+                     claims, start, meta, previous, specialise)
 
 
 def _tune(exp: Experiment, spec: TuneSpec, target: Path, jobs: int, backend: str,
           scheduler: str | None, force: bool, progress, notify, claims, start: float,
-          meta: dict[str, Any], previous: pd.DataFrame | None) -> TuneSummary:
+          meta: dict[str, Any], previous: pd.DataFrame | None,
+          specialise: bool = False) -> TuneSummary:
     """The rounds of :func:`tune` in ``target``, its directory held by ``claims``."""
     cells = list(exp.runs)
     memo: list[dict[float, float]] = [{} for _ in cells]
@@ -318,7 +324,8 @@ def _tune(exp: Experiment, spec: TuneSpec, target: Path, jobs: int, backend: str
         if missing:
             ran += runner.execute(missing, target, jobs=jobs, backend=backend, force=force,
                                   scheduler=scheduler, progress=tick, notify=notify,
-                                  responses=False, claims=claims).ran
+                                  responses=False, claims=claims,
+                                  specialise=specialise).ran
         for run in missing:
             row = store.read_run(target, run.run_hash)
             if row is None:
