@@ -108,8 +108,6 @@ def response_formats(exp, reps: int = 30) -> dict[str, dict[str, float]]:
     """Time (median ms) and size (kB) of one Table 2 response file, as fcomp writes it and
     in the format it wrote before (zstd, with dictionaries and statistics), both written
     the same way (fcomp.sweep.store._small_write), so that the formats alone differ."""
-
-
     import numpy as np
     import pyarrow as pa
 

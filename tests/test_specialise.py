@@ -251,3 +251,19 @@ def test_a_tuning_specialises_its_evaluations(tmp_path, monkeypatch):
     spec = tune.TuneSpec("observer.k", 1.0, 5.0, grid=3, maxiter=2, xtol=0.5)
     summary = tune.tune(exp, spec, tmp_path, backend="sequential", specialise=True)
     assert summary.ran > 0 and len(asked) == summary.ran and len(set(asked)) == 1
+
+
+def test_a_combination_numba_cannot_compile_runs_on_the_generic_kernel():
+    """One warning line naming numba's error, and the generic kernel's result."""
+    from numba.core.errors import TypingError
+
+    class Failing:
+        overloads: dict = {}
+
+        def compile(self, sig):
+            raise TypingError("Failed in nopython mode pipeline\nmore lines")
+
+    failing = Failing()
+    with pytest.warns(RuntimeWarning, match="does not compile for this run's model choices "
+                                            r"\(TypingError: Failed in nopython mode"):
+        assert specialise.entry(failing, sim.probe_args(make_params(CASE))) is failing

@@ -64,10 +64,19 @@ def entry(dispatcher, args: tuple):
     at once can leave its index naming one signature's file under the other's key (numba
     issue 4807); fcomp's cache names each file by its key (fcomp.sim.jit.KeyedDataFile),
     and a sweep compiles every combination in its driver before its workers start. Should
-    a wrong overload come back all the same, the generic kernel runs (same numbers, its
-    speed), and a warning says so."""
+    a wrong overload come back all the same, or should numba fail to compile the
+    combination, the generic kernel runs (same numbers, its speed), and a warning says
+    so."""
+    from numba.core.errors import NumbaError
+
     sig = signature(args)
-    run = dispatcher.compile(sig)
+    try:
+        run = dispatcher.compile(sig)
+    except NumbaError as exc:  # a combination no test compiles, that numba cannot type
+        warnings.warn("fcomp: the kernel does not compile for this run's model choices "
+                      f"({type(exc).__name__}: {str(exc).strip().splitlines()[0]}); the run "
+                      "uses the generic kernel", RuntimeWarning, stacklevel=2)
+        return dispatcher
     got = dispatcher.overloads.get(tuple(sig))
     if got is not None and got.entry_point is run:
         return run
