@@ -310,11 +310,12 @@ def _run_from(root: Path, env: dict | None = None) -> subprocess.CompletedProces
 
 
 def _damage(root: Path, suffix: str) -> None:
-    """The rk4 kernel's cache index (``nbi``) or data file (``1.nbc``) in the copy's
+    """The rk4 kernel's cache index (``nbi``) or data file (``1.nbc`` names the case: its
+    data files are named by their keys, fcomp.sim.jit.KeyedDataFile) in the copy's
     __pycache__, cut to half its size. A checkout that has compiled other versions of the
-    sources holds one data file per version (2.nbc, 3.nbc, ...; a clean clone only 1.nbc),
-    and which one holds today's kernel is the index's to say: all of them are cut, so
-    that the one the run loads is damaged whichever it is."""
+    sources or other signatures holds one data file for each, and which one holds today's
+    kernel is the index's to say: all of them are cut, so that the one the run loads is
+    damaged whichever it is."""
     from fcomp.sim.kernel import simulate_kernel
 
     line = simulate_kernel.py_func.__code__.co_firstlineno  # numba names its files by it

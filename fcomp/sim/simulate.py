@@ -201,8 +201,7 @@ def _will_compile(p: SimParams, specialised: bool = False) -> bool:
     run = kernel_entry(p)
     args = sig = None
     if specialised:  # a key of its own per combination of choices (a run packed once more)
-        args = probe_args(p)
-        sig = specialisation.signature(args)
+        run, args, sig = specialised_probe(p)
     key = (run, sig) if specialised else run
     if key in _checked:
         return False
@@ -218,6 +217,13 @@ def probe_args(p: SimParams) -> tuple:
     """Arguments of the types ``p``'s kernel is called with (kernel_call's and the stop
     flag), made without calling compiled code: what numba's cache is keyed by."""
     return pack(p), np.zeros(NSTATE), new_log(1), stop_flag()
+
+
+def specialised_probe(p: SimParams) -> tuple[Any, tuple, tuple]:
+    """(kernel, :func:`probe_args`, signature of its specialised compile) of ``p``: what
+    numba's cache keys ``p``'s specialised kernel by (fcomp.sim.specialise.signature)."""
+    args = probe_args(p)
+    return kernel_entry(p), args, specialisation.signature(args)
 
 
 def new_log(rows: int) -> np.ndarray:

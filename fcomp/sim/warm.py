@@ -61,17 +61,16 @@ def warm_specialised(params, notify: Callable[[str], None] | None = None) -> int
     import numba
 
     from fcomp.sim import jit, specialise
-    from fcomp.sim.simulate import SPECIALISED_ESTIMATE_S, kernel_entry, probe_args
+    from fcomp.sim.simulate import SPECIALISED_ESTIMATE_S, specialised_probe
 
     if numba.config.DISABLE_JIT:
         return 0
     todo = {}  # signature -> (kernel, arguments), in the order of the runs
     for p in params:
         if p.solver.method in specialise.METHODS:
-            args = probe_args(p)
-            sig = specialise.signature(args)
-            if sig not in todo and not jit.in_cache(kernel_entry(p), args, sig):
-                todo[sig] = (kernel_entry(p), args)
+            run, args, sig = specialised_probe(p)
+            if sig not in todo and not jit.in_cache(run, args, sig):
+                todo[sig] = (run, args)
     if todo and notify is not None:
         n = len(todo)
         notify(f"compiling the rk4 kernel for {n} combination{'s' * (n > 1)} of model choices "
