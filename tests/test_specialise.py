@@ -10,6 +10,7 @@ branches take a value other than their default.
 from __future__ import annotations
 
 import json
+import warnings
 
 import pytest
 from numba import typeof, types
@@ -260,10 +261,37 @@ def test_a_combination_numba_cannot_compile_runs_on_the_generic_kernel():
     class Failing:
         overloads: dict = {}
 
+        tried = 0
+
         def compile(self, sig):
+            Failing.tried += 1
             raise TypingError("Failed in nopython mode pipeline\nmore lines")
 
     failing = Failing()
+    args = sim.probe_args(make_params(CASE))
     with pytest.warns(RuntimeWarning, match="does not compile for this run's model choices "
                                             r"\(TypingError: Failed in nopython mode"):
-        assert specialise.entry(failing, sim.probe_args(make_params(CASE))) is failing
+        assert specialise.entry(failing, args) is failing
+    # its next runs take the generic kernel without compiling or warning again
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert specialise.entry(failing, args) is failing
+    assert Failing.tried == 1
+
+
+def test_a_notice_hook_of_three_arguments_is_told_a_specialised_compile(monkeypatch):
+    """A compile_notice written for (event, method, seconds) alone, as before specialised
+    kernels, hears of one without the keyword it does not take; one that takes the keyword
+    gets it."""
+    monkeypatch.setattr(sim, "_checked", set())
+    monkeypatch.setattr(fcomp.sim.jit, "in_cache", lambda dispatcher, args, sig=None: False)
+    monkeypatch.setattr(specialise, "entry", lambda dispatcher, args: dispatcher)
+    quick = {"solver.horizon": 0.05, "solver.step": 1e-3, "measurement.delay": 0.0}
+    plain, keyed = [], []
+    monkeypatch.setattr(sim, "compile_notice", lambda event, method, s: plain.append(event))
+    simulate(quick, specialise=True)
+    monkeypatch.setattr(sim, "compile_notice",
+                        lambda event, method, s, **kw: keyed.append((event, kw)))
+    simulate({**quick, "predictor.name": "euler"}, specialise=True)
+    assert plain == ["start", "end"]
+    assert keyed == [("start", {"specialised": True}), ("end", {"specialised": True})]

@@ -10,6 +10,7 @@ within a few milliseconds, however long it is (:func:`stoppable`).
 from __future__ import annotations
 
 import contextlib
+import inspect
 import os
 import signal
 import socket
@@ -183,11 +184,24 @@ def _print_notice(event: str, method: str, seconds: float, specialised: bool = F
 
 #: Told ``("start", method, estimate_s)`` before a kernel compiles and ``("end", method,
 #: seconds)`` after, with ``specialised=True`` as well for a kernel compiled for one
-#: combination of model choices; by default the start is one line on stderr.
+#: combination of model choices if it takes that keyword; by default the start is one
+#: line on stderr.
 #: fcomp.sweep.console.SweepProgress takes it over while it shows a sweep's progress; None
 #: says nothing.
 compile_notice: Any = _print_notice
 _checked: set[Any] = set()  # kernels (and specialised signatures) whose cache was looked at
+
+
+def _takes_specialised(notice: Any) -> bool:
+    """Whether the hook ``notice`` takes the keyword ``specialised``: a hook written for
+    the three arguments alone is told without it."""
+    if notice is None:
+        return False
+    try:
+        params = inspect.signature(notice).parameters.values()
+    except (TypeError, ValueError):  # a callable inspect cannot read: the three arguments
+        return False
+    return any(q.name == "specialised" or q.kind is q.VAR_KEYWORD for q in params)
 
 
 def _will_compile(p: SimParams, specialised: bool = False) -> bool:
@@ -307,7 +321,7 @@ def simulate(params: SimParams | dict[str, Any] | None = None, *,
     method = p.solver.method
     specialised = specialisation.wanted(specialise) and method in specialisation.METHODS
     notice = compile_notice if _will_compile(p, specialised) else None
-    told = {"specialised": True} if specialised else {}  # a plain notice takes 3 arguments
+    told = {"specialised": True} if specialised and _takes_specialised(notice) else {}
     if notice is not None:
         notice("start", method, SPECIALISED_ESTIMATE_S if specialised
                else COMPILE_ESTIMATE_S.get(method, 60.0), **told)

@@ -53,6 +53,11 @@ def signature(args: tuple) -> tuple:
             *(typeof(a, Purpose.argument) for a in args[1:]))
 
 
+#: (kernel, signature) of the combinations numba failed to compile in this process: their
+#: later runs take the generic kernel at once, instead of failing the compile once per run.
+_UNCOMPILABLE: set[tuple] = set()
+
+
 def entry(dispatcher, args: tuple):
     """The entry point of ``dispatcher`` compiled for :func:`signature` of ``args``: loaded
     from numba's cache, or compiled (and then cached). Call it with arguments of exactly
@@ -66,16 +71,19 @@ def entry(dispatcher, args: tuple):
     and a sweep compiles every combination in its driver before its workers start. Should
     a wrong overload come back all the same, or should numba fail to compile the
     combination, the generic kernel runs (same numbers, its speed), and a warning says
-    so."""
+    so (once per process for a combination that does not compile)."""
     from numba.core.errors import NumbaError
 
     sig = signature(args)
+    if (dispatcher, sig) in _UNCOMPILABLE:  # said once, not tried again in this process
+        return dispatcher
     try:
         run = dispatcher.compile(sig)
     except NumbaError as exc:  # a combination no test compiles, that numba cannot type
+        _UNCOMPILABLE.add((dispatcher, sig))
         warnings.warn("fcomp: the kernel does not compile for this run's model choices "
-                      f"({type(exc).__name__}: {str(exc).strip().splitlines()[0]}); the run "
-                      "uses the generic kernel", RuntimeWarning, stacklevel=2)
+                      f"({type(exc).__name__}: {str(exc).strip().splitlines()[0]}); its "
+                      "runs use the generic kernel", RuntimeWarning, stacklevel=2)
         return dispatcher
     got = dispatcher.overloads.get(tuple(sig))
     if got is not None and got.entry_point is run:
