@@ -134,6 +134,7 @@ def run_schema(row: dict[str, Any]) -> pa.Schema:
 
 
 _SCHEMAS: dict[tuple, pa.Schema] = {}
+_STRUCTS: dict[tuple, pa.StructType] = {}  # the struct type of each of _SCHEMAS
 
 
 def _signature(row: dict[str, Any]) -> tuple:
@@ -308,16 +309,16 @@ def write_run(out: Path, row: dict[str, Any]) -> None:
     uncompressed Arrow IPC file, encoded in memory and written in one call. Encoding takes
     about 0.1-0.2 ms, against 1.3-1.7 ms for a Parquet file of that row (Parquet's cost is
     per column); the whole call about 1.3 ms (bench/run_cost_ab.py)."""
-    table = _run_table(row)
+    batch = _run_table(row)
     sink = pa.BufferOutputStream()
-    with pa.ipc.new_file(sink, table.schema) as writer:
-        writer.write_table(table)
+    with pa.ipc.new_file(sink, batch.schema) as writer:
+        writer.write_batch(batch)
     path = run_path(out, row["run_hash"])
     data = _write_bytes(sink.getvalue().to_pybytes(), path)
     while len(_WRITTEN) >= MAX_WRITTEN:  # the oldest first
         del _WRITTEN[next(iter(_WRITTEN))]
     # the row as a reader gets it: missing values None, as _run_table stored them
-    _WRITTEN[path] = (data, table.schema, _missing_to_null(row))
+    _WRITTEN[path] = (data, batch.schema, _missing_to_null(row))
 
 
 #: Run files this process wrote and has not read back since: path -> (the file's bytes, its
@@ -346,19 +347,21 @@ def _written_row(path: Path, schema: pa.Schema | None) -> tuple[pa.Schema, dict]
     return written, row
 
 
-def _run_table(row: dict[str, Any]) -> pa.Table:
-    """``row`` as a one-row table of its stored types (:func:`_column_type`). The schema
-    depends only on the names and Python types of the values: inferred once per such
-    signature (3 ms), then given to ``from_pylist`` (under 1 ms)."""
+def _run_table(row: dict[str, Any]) -> pa.RecordBatch:
+    """``row`` as a one-row record batch of its stored types (:func:`_column_type`). The
+    schema depends only on the names and Python types of the values: inferred once per
+    such signature (3 ms); then the row is converted in one call, as one value of the
+    struct type of that schema (0.17 ms for a Table 2 row, against 0.33 ms for
+    ``from_pylist``, which converts column by column)."""
     values = _missing_to_null(row)
     key = _signature(row)
     schema = _SCHEMAS.get(key)
-    if schema is not None:
-        return pa.Table.from_pylist([values], schema=schema)
-    table = pa.Table.from_pylist([values])
-    table = table.cast(pa.schema([f.with_type(_column_type(f)) for f in table.schema]))
-    _SCHEMAS[key] = table.schema
-    return table
+    if schema is None:
+        table = pa.Table.from_pylist([values])
+        schema = pa.schema([f.with_type(_column_type(f)) for f in table.schema])
+        _SCHEMAS[key] = schema
+        _STRUCTS[key] = pa.struct(list(schema))
+    return pa.RecordBatch.from_struct_array(pa.array([values], type=_STRUCTS[key]))
 
 
 def read_run(out: Path, run_hash: str, schema: pa.Schema | None = None) -> dict[str, Any] | None:
