@@ -71,3 +71,66 @@ def test_no_compiled_function_is_longer_than_80_lines():
                 if node.end_lineno - node.lineno + 1 > 80:
                     long.append(f"{path.name}:{node.name}")
     assert sim.name == "sim" and not long, long
+
+
+def test_a_saved_cache_entry_removes_the_files_no_index_will_name(tmp_path):
+    """numba keys a function's index by its source file's stamp: after an edit the index
+    starts afresh, and the code of the source before (data files the index no longer
+    names, the index and data files of the function at another line) is removed at the
+    next save, once older than ORPHAN_AGE_S; young files (another process's save in
+    progress) and other functions' files stay."""
+    import os
+    import time
+
+    from fcomp.sim.jit import ORPHAN_AGE_S, KeyedDataFile
+
+    old = time.time() - 2 * ORPHAN_AGE_S
+    names = {
+        "orphan": "kernel.simulate_kernel-127.py311.0ef45d52d8fee3c2.nbc",
+        "numbered": "kernel.simulate_kernel-127.py311.3.nbc",
+        "moved_index": "kernel.simulate_kernel-99.py311.nbi",
+        "moved_data": "kernel.simulate_kernel-99.py311.20cf792af3b42e18.nbc",
+        "young": "kernel.simulate_kernel-127.py311.aaaaaaaaaaaaaaaa.nbc",
+        "other_function": "kernel.simulate_kernel_other-127.py311.1.nbc",
+        "other_index": "kernel.push-110.py311.nbi",
+        "other_python": "kernel.simulate_kernel-127.py312.3.nbc",
+    }
+    for what, name in names.items():
+        (tmp_path / name).write_bytes(b"code")
+        if what != "young":
+            os.utime(tmp_path / name, (old, old))
+    f = KeyedDataFile(str(tmp_path), "kernel.simulate_kernel-127.py311", "stamp after the edit")
+    f.save("generic", "code of generic")
+    f.save("specialised", "code of specialised")
+    assert f.load("generic") == "code of generic"
+    assert f.load("specialised") == "code of specialised"
+    left = {p.name for p in tmp_path.iterdir()}
+    gone = {"orphan", "numbered", "moved_index", "moved_data"}
+    assert left & {names[w] for w in gone} == set()
+    assert {names[w] for w in names.keys() - gone} <= left
+    assert len(list(tmp_path.glob("kernel.simulate_kernel-127.py311.*.nbc"))) == 3
+
+
+def test_a_saved_cache_entry_drops_the_entries_of_kernel_sources_since_changed(tmp_path):
+    """RepairingCache's keys end with the digest of the kernel sources: an entry saved
+    after an edit of a block (the kernel's own file, and so numba's stamp, unchanged) drops
+    the entries of the digest before from the index, and their code once old enough."""
+    import os
+    import time
+
+    from fcomp.sim.jit import ORPHAN_AGE_S, KeyedDataFile, RepairingCache, sources_digest
+
+    def make():
+        return KeyedDataFile(str(tmp_path), "kernel.simulate_kernel-127.py311", "stamp",
+                             current=RepairingCache._of_these_sources)
+
+    f = make()
+    f.save(("sig", "before the edit"), "old code")
+    old = time.time() - 2 * ORPHAN_AGE_S
+    for path in tmp_path.iterdir():
+        os.utime(path, (old, old))
+    f = make()
+    f.save(("sig", sources_digest()), "new code")
+    assert f.load(("sig", sources_digest())) == "new code"
+    assert list(f._load_index()) == [("sig", sources_digest())]
+    assert len(list(tmp_path.glob("*.nbc"))) == 1

@@ -24,11 +24,14 @@ stderr each, once per process, instead of a traceback in every command:
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import math
 import os
+import re
 import sys
+import time
 from pathlib import Path
 
 import numba
@@ -78,6 +81,11 @@ def sources_digest(root: Path = Path(__file__).resolve().parents[1]) -> str:
     return h.hexdigest()
 
 
+#: Seconds after which a cache file that no index names is removed (KeyedDataFile): far
+#: longer than a save takes, from its data to its index entry.
+ORPHAN_AGE_S = 600.0
+
+
 class KeyedDataFile(IndexDataCacheFile):
     """numba's index and data files of one function, except that an entry's data file is
     named by a hash of its key instead of by the first number free in the index.
@@ -88,16 +96,55 @@ class KeyedDataFile(IndexDataCacheFile):
     specialised for other model choices (fcomp.sim.specialise) in place of the generic
     one, with nothing to tell. Named by its key, an entry's file holds that key's code
     only; a lost race loses an index entry, which the next process compiles again. The
-    data are written before the index names them. The cost: a data file of sources that
-    have since changed is not overwritten by a later one, it stays beside it."""
+    data are written before the index names them.
+
+    When an entry is saved, the index drops the entries of keys that ``current`` says no
+    process will ask for again (RepairingCache: those of kernel sources since changed),
+    and the files no index entry names are removed (:meth:`_remove_orphans`): otherwise
+    every edit of the kernels' sources would leave their compiled code behind, a key
+    holding the sources' digest, so that no later key takes that file's name as a number
+    would."""
+
+    def __init__(self, cache_path, filename_base, source_stamp, current=None):
+        super().__init__(cache_path, filename_base, source_stamp)
+        #: key -> whether it can still be asked for (None: every key can); the entries of
+        #: other keys are dropped from the index when an entry is saved
+        self._current = current
 
     def save(self, key, data):
         name = self._data_name_pattern.replace(
             "{number:d}", hashlib.sha256(repr(key).encode()).hexdigest()[:16])
         self._save_data(name, data)
         overloads = self._load_index()
+        if self._current is not None:
+            overloads = {k: v for k, v in overloads.items() if self._current(k)}
         overloads[key] = name
         self._save_index(overloads)
+        self._remove_orphans(set(overloads.values()))
+
+    def _remove_orphans(self, named: set[str]) -> None:
+        """Delete this function's files that no process will read: its data files that
+        the index does not name (``named``), and its index and data files at another line
+        of its source file. numba keys an index by the stamp of the source file (its time
+        and size), so these hold the code of a source since changed, or lost a race of
+        two saves. A file younger than :data:`ORPHAN_AGE_S` is left: it may be another
+        process's save in progress, its data written before its index entry."""
+        function, _, place = self._index_name.rpartition("-")  # "kernel.simulate_kernel",
+        python = place.removesuffix(".nbi").partition(".")[2]  # "127.py311.nbi" -> "py311"
+        mine = re.compile(re.escape(function) + r"-\d+\." + re.escape(python)
+                          + r"(\.[0-9a-f]+\.nbc|\.nbi)")
+        cutoff = time.time() - ORPHAN_AGE_S
+        try:
+            entries = list(os.scandir(self._cache_path))
+        except OSError:
+            return
+        for entry in entries:
+            if entry.name in named or entry.name == self._index_name:
+                continue
+            if mine.fullmatch(entry.name):
+                with contextlib.suppress(OSError):
+                    if entry.stat().st_mtime < cutoff:
+                        os.unlink(entry.path)
 
 
 class RepairingCache(FunctionCache):
@@ -109,7 +156,15 @@ class RepairingCache(FunctionCache):
         super().__init__(py_func)
         self._extra_key = extra_key
         self._cache_file = KeyedDataFile(self._cache_path, self._impl.filename_base,
-                                         self._impl.locator.get_source_stamp())
+                                         self._impl.locator.get_source_stamp(),
+                                         current=self._of_these_sources)
+
+    @staticmethod
+    def _of_these_sources(key) -> bool:
+        """Whether an index key (:meth:`_index_key`) is of the kernel sources as they are:
+        a key of other sources is asked for again only if the sources return to that
+        text, and its code is then compiled again."""
+        return isinstance(key, tuple) and bool(key) and key[-1] == sources_digest()
 
     def _index_key(self, sig, codegen):
         return (*super()._index_key(sig, codegen), self._extra_key, sources_digest())
