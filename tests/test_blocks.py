@@ -250,11 +250,27 @@ G_CODES = list(G_FUNCTION.items())
 @pytest.mark.parametrize("gname, code", G_CODES)
 @pytest.mark.parametrize("k, alpha, mu", [(1.0, 1.0, 2.0), (5.0, 2.5, 1.5), (0.3, 0.4, 0.7)])
 def test_g_prime_is_derivative_of_g(gname, code, k, alpha, mu):
-    gv, gp = observer.g_value.py_func, observer.g_prime.py_func
-    for v in (-3.0, -0.7, -0.01, 0.02, 0.5, 2.0, 4.0):
+    """The declared slope is the declared value's derivative (central differences), and
+    the compiled g and g' are the declared laws to the bit."""
+    from fcomp.model.observer_g import G_FUNCTIONS
+
+    g = next(g for g in G_FUNCTIONS if g.code == code)
+    for v in (-3.0, -0.7, -0.01, 0.0, 0.02, 0.5, 2.0, 4.0):
+        assert observer.g_value(code, v, k, alpha, mu) == g.value(v, k, alpha, mu)
+        assert observer.g_prime(code, v, k, alpha, mu) == g.slope(v, k, alpha, mu)
+        if v == 0.0:  # abs and power (mu < 1) have no derivative there
+            continue
         hstep = 1e-6 * max(1.0, abs(v))
-        fd = (gv(code, v + hstep, k, alpha, mu) - gv(code, v - hstep, k, alpha, mu)) / (2 * hstep)
-        assert gp(code, v, k, alpha, mu) == pytest.approx(fd, rel=1e-6, abs=1e-8)
+        fd = (g.value(v + hstep, k, alpha, mu) - g.value(v - hstep, k, alpha, mu)) / (2 * hstep)
+        assert g.slope(v, k, alpha, mu) == pytest.approx(fd, rel=1e-6, abs=1e-8)
+
+
+def test_a_g_code_of_no_function_gives_nan():
+    """An observer code that no module of fcomp.model.observer_g declares does not fall
+    through to another function's law: g and g' are NaN, so its runs diverge."""
+    code = len(G_CODES) + 7
+    assert math.isnan(observer.g_value(code, 0.3, 1.0, 1.0, 2.0))
+    assert math.isnan(observer.g_prime(code, 0.3, 1.0, 1.0, 2.0))
 
 
 @pytest.mark.parametrize("gname, code", G_CODES)

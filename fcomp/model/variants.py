@@ -1,9 +1,10 @@
-"""The other model choices of the paper, each declared once, as fcomp.model.friction
-declares the friction laws: its name and kernel code, the parameters of its own section it
-reads, and its law.
+"""The other model choices of the paper, each declared once: its name and kernel code, the
+parameters of its own section it reads, and its law.
 
-These are the observer function g, the sign in the compensation, the velocity predictor, the
-reference signal, the controller form, the step method and the delay interpolation. The
+These are the sign in the compensation, the velocity predictor, the reference signal, the
+controller form, the step method and the delay interpolation, and (from
+fcomp.model.observer_g, which declares each with its laws in a module of its own, as
+fcomp.model.friction declares the friction laws) the observer function g. The
 registry's names and codes (fcomp.model.registry) and the rule of which parameters act on a
 run (fcomp.model.relevance) are derived from these declarations. The laws are compiled in
 fcomp/sim/blocks/.
@@ -13,6 +14,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Callable
+
+#: Observer functions g(v) of eqs. (3)-(4) / (32)-(33), one module each, with their laws
+#: (fcomp.model.observer_g); each has g' in sector [0, inf].
+from fcomp.model.observer_g import G_FUNCTIONS
 
 
 @dataclass(frozen=True)
@@ -24,14 +29,6 @@ class Variant:
     uses: tuple[str, ...]  # parameters of its section that it reads (besides the shared ones)
     law: str  # what it computes, with the paper's equation
 
-
-#: Observer functions g(v) of eqs. (3)-(4) / (32)-(33); each has g' in sector [0, inf].
-G_FUNCTIONS = (
-    Variant("lncosh", 0, ("alpha",), "k ln(cosh(alpha v)), Table 1"),
-    Variant("power", 1, ("mu",), "k |v|^mu, Friedland and Park (1992)"),
-    Variant("quadratic", 2, (), "k v^2 / 2"),
-    Variant("abs", 3, (), "k |v|; Lemma 1 gives e(t) = e(0) exp(-k t)"),
-)
 
 #: The sign of v_hat in the compensation u_c + M a_hat sgn(v_hat) and in eq. (32). The
 #: printed law is ``sgn``; the other two are well-posed variants for a v_hat near 0, whose

@@ -62,7 +62,7 @@ def _say(key: str, message: str) -> None:
 #: (simulate.py, params.py, ...), whose edits leave the compiled code as it is.
 KERNEL_SOURCES = ("sim/jit.py", "sim/loop.py", "sim/kernel.py", "sim/events.py",
                   "sim/packing.py", "sim/blocks/*.py", "model/registry.py", "model/variants.py",
-                  "model/friction/*.py")
+                  "model/friction/*.py", "model/observer_g/*.py")
 
 
 @functools.lru_cache(maxsize=None)
@@ -248,7 +248,7 @@ def njit(fn=None, *, inline: bool = False, nogil: bool = False, cache: bool = Tr
     """Compile ``fn`` with numba in nopython mode, cached on disk (:class:`RepairingCache`).
 
     ``cache=False`` is for a function that is only ever inlined into cached ones and that
-    numba cannot cache itself (a closure, fcomp.sim.blocks.friction.branch)."""
+    numba cannot cache itself (a closure, :func:`branch`)."""
     opts = {"cache": False, "fastmath": False, "error_model": "numpy", "nogil": nogil}
     if inline:
         opts["inline"] = "always"
@@ -275,6 +275,28 @@ def compiled_law(fn):
 
     overload(fn)(implementation)
     return fn
+
+
+def branch(name: str, args: str, cases: dict[int, tuple[object, str]], otherwise):
+    """A compiled ``name(code, <args>)`` that returns ``law(<its arguments>)`` of the case
+    ``code: (law, "its arguments")`` it is given, and ``otherwise(code, <args>)`` for any
+    other code: the ``if code == ...`` chain one would write by hand, one test per
+    declaration (a friction model, fcomp.sim.blocks.friction; an observer function g,
+    fcomp.sim.blocks.observer), written out here (its text is the function's ``source``)
+    and inlined where it is called, each law inlined into its branch. A chain of nested
+    functions compiles to the same code, but numba then inlines every level at every call
+    site, and the kernels' cold compile grew by a third (65-74 s against 53 s)."""
+    lines = [f"def {name}(code, {args}):"]
+    namespace = {"otherwise": otherwise}
+    for code, (law, law_args) in sorted(cases.items()):
+        namespace[f"law_{code}"] = njit(law, inline=True, cache=False)
+        lines += [f"    if code == {code}:", f"        return law_{code}({law_args})"]
+    lines.append(f"    return otherwise(code, {args})")
+    source = "\n".join(lines) + "\n"
+    exec(compile(source, f"<fcomp.sim.jit.branch {name}>", "exec"), namespace)
+    dispatch = njit(namespace[name], inline=True, cache=False)
+    dispatch.source = source
+    return dispatch
 
 
 def c_callback(fn, sig, key: str):

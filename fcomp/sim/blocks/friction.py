@@ -1,8 +1,9 @@
 """Friction on the mass: the friction models of fcomp.model.friction, compiled, and
 what every model shares (its Coulomb level's drift, the exact bristle step, the stuck
 mode's level). A model's laws are written once, in its own module there; here they are
-dispatched on the model's code by a chain of tests that numba inlines (:func:`branch`),
-built from the declarations, so that adding a module there adds its branch here.
+dispatched on the model's code by a chain of tests that numba inlines
+(:func:`fcomp.sim.jit.branch`), built from the declarations, so that adding a module there
+adds its branch here.
 
 A model's laws (``force``, ``slide``, ``level``) are inlined into the kernels' right-hand
 sides, as a hand-written branch would be; the other functions of its module and ``sgn``
@@ -21,7 +22,7 @@ import sys
 import types
 
 from fcomp.model.friction import MODELS, OUTSIDE_CODES, sgn
-from fcomp.sim.jit import call_law, compiled_law, njit
+from fcomp.sim.jit import branch, call_law, compiled_law, njit
 
 
 def compile_module(name: str) -> None:
@@ -89,27 +90,6 @@ def _outside_level(code, p, v, Fc):
     if OUTSIDE_FIRST <= code <= OUTSIDE_LAST:
         return call_law(p.friction_outside_law, WHAT_LEVEL, Fc, 0.0, v, 0.0, 0.0, p)
     return math.nan
-
-
-def branch(name: str, args: str, cases: dict[int, tuple[object, str]], otherwise):
-    """A compiled ``name(code, <args>)`` that returns ``law(<its arguments>)`` of the case
-    ``code: (law, "its arguments")`` it is given, and ``otherwise(code, <args>)`` for any
-    other code: the ``if code == ...`` chain one would write by hand, one test per model,
-    written out here from the declarations (its text is the function's ``source``) and
-    inlined into the kernels, each law inlined into its branch. A chain of nested
-    functions compiles to the same code, but numba then inlines every level at every call
-    site, and the kernels' cold compile grew by a third (65-74 s against 53 s)."""
-    lines = [f"def {name}(code, {args}):"]
-    namespace = {"otherwise": otherwise}
-    for code, (law, law_args) in sorted(cases.items()):
-        namespace[f"law_{code}"] = njit(law, inline=True, cache=False)
-        lines += [f"    if code == {code}:", f"        return law_{code}({law_args})"]
-    lines.append(f"    return otherwise(code, {args})")
-    source = "\n".join(lines) + "\n"
-    exec(compile(source, f"<fcomp.sim.blocks.friction.{name}>", "exec"), namespace)
-    dispatch = njit(namespace[name], inline=True, cache=False)
-    dispatch.source = source
-    return dispatch
 
 
 _FORCE, _SLIDE, _LEVEL = "p, Fc, v, u, z", "p, Fc, d, v, u, z", "p, v, Fc"

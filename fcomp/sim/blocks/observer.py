@@ -5,51 +5,48 @@
 
 The printed (32) reads dz/dt = g'(v_hat)*u/M; with the compensation on, u/M - a_hat*sgn(v_hat)
 is exactly the controller's own output u_c/M, so the two readings agree whenever the estimate
-is fed back unclipped. The functions g below all have g' in sector [0, inf] (Remark 1).
+is fed back unclipped. The functions g, each declared with its laws in a module of
+fcomp.model.observer_g, all have g' in sector [0, inf] (Remark 1).
 """
 
 from __future__ import annotations
 
 import math
 
-from fcomp.sim.jit import njit
-from fcomp.model.registry import G_FUNCTION, SIGN
+from fcomp.model.observer_g import G_FUNCTIONS
+from fcomp.model.registry import SIGN
+from fcomp.sim.jit import branch, njit
 
-LNCOSH, POWER, QUADRATIC = G_FUNCTION["lncosh"], G_FUNCTION["power"], G_FUNCTION["quadratic"]
 SGN, DEADBAND, TANH = SIGN["sgn"], SIGN["deadband"], SIGN["tanh"]
-_LN2 = math.log(2.0)
+
+
+_G_ARGS = "v, k, alpha, mu"
+
+
+@njit(inline=True)
+def _no_g(code, v, k, alpha, mu):
+    """NaN for a code of no observer function: its run diverges at once."""
+    return math.nan
+
+
+#: g(v) and g'(v) of the function ``code`` (fcomp.model.observer_g): its ``value`` and
+#: ``slope``, dispatched on its code (fcomp.sim.jit.branch)
+_value = branch("g_value", _G_ARGS, {g.code: (g.value, _G_ARGS) for g in G_FUNCTIONS}, _no_g)
+_slope = branch("g_slope", _G_ARGS, {g.code: (g.slope, _G_ARGS) for g in G_FUNCTIONS}, _no_g)
 
 
 @njit
 def g_value(code: int, v: float, k: float, alpha: float, mu: float) -> float:
-    """g(v) [m/s^2]: k*ln(cosh(alpha v)), k|v|^mu, k v^2/2 or k|v|."""
-    if code == LNCOSH:
-        a = abs(alpha * v)  # ln cosh(a) = a + ln(1 + exp(-2a)) - ln 2, without overflow
-        return k * (a + math.log1p(math.exp(-2.0 * a)) - _LN2)
-    if code == POWER:
-        return k * abs(v) ** mu
-    if code == QUADRATIC:
-        return 0.5 * k * v * v
-    return k * abs(v)
+    """g(v) [m/s^2] of the observer function ``code``, eq. (33): k ln(cosh(alpha v)),
+    k|v|^mu, k v^2/2 or k|v| (fcomp.model.observer_g)."""
+    return _value(code, v, k, alpha, mu)
 
 
 @njit
 def g_prime(code: int, v: float, k: float, alpha: float, mu: float) -> float:
-    """g'(v) [1/s]: k*alpha*tanh(alpha v), k*mu*|v|^(mu-1)*sgn(v), k*v or k*sgn(v)."""
-    if code == LNCOSH:
-        return k * alpha * math.tanh(alpha * v)
-    if code == POWER:
-        if v == 0.0:
-            return 0.0
-        s = 1.0 if v > 0.0 else -1.0
-        return k * mu * abs(v) ** (mu - 1.0) * s
-    if code == QUADRATIC:
-        return k * v
-    if v > 0.0:
-        return k
-    if v < 0.0:
-        return -k
-    return 0.0
+    """g'(v) [1/s] of the observer function ``code``, eq. (32): k alpha tanh(alpha v),
+    k mu |v|^(mu-1) sgn(v), k v or k sgn(v) (fcomp.model.observer_g)."""
+    return _slope(code, v, k, alpha, mu)
 
 
 @njit(inline=True)
