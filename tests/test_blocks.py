@@ -456,6 +456,45 @@ def test_step_like_references_are_held_over_a_steps_stages(kind):
     assert reference.reference_signal(p, t_stage, t_major) == pytest.approx(expected, abs=1e-12)
 
 
+@pytest.mark.parametrize("kind", list(REFERENCE))
+def test_a_references_edges_are_where_its_definition_jumps_or_bends(kind):
+    """next_edge (the event method's segment ends) against the oracle's waveform: r or its
+    slope jumps at each edge it gives and nowhere between two (sampled on a fine grid), and
+    the compiled signal is the declared law to the bit."""
+    from fcomp.model.reference import REFERENCES
+
+    decl = next(r for r in REFERENCES if r.name == kind)
+    p = pack(make_params({"reference.kind": kind, "reference.amplitude": 2.0,
+                          "reference.start": 0.5, "reference.period": 4.0,
+                          "reference.frequency": 0.25}))
+    edges, t = [], 0.0
+    while True:
+        t = reference.next_edge(p, t)
+        if t >= 9.0:
+            break
+        edges.append(t)
+    expected = {"step": [0.5], "ramp": [0.5], "sine": [],
+                "square": [2.0, 4.0, 6.0, 8.0], "triangle": [1.0, 3.0, 5.0, 7.0]}[kind]
+    assert edges == pytest.approx(expected, abs=1e-12)
+    h = 1e-4  # second differences of the oracle: O(h^2) where smooth, O(h) or more at a kink
+    for t in np.arange(0.01, 9.0, 0.013):
+        r0, r1, r2 = (_reference_oracle(kind, t + d) for d in (-h, 0.0, h))
+        smooth = abs(r0 - 2 * r1 + r2) < 1e-6
+        near = any(abs(t - e) <= h for e in expected)
+        assert smooth or near, (kind, t)
+        assert reference.reference(REFERENCE[kind], t, 2.0, 0.5, 4.0, 0.25) == \
+            decl.signal(t, 2.0, 0.5, 4.0, 0.25)
+
+
+def test_a_reference_code_of_no_signal_gives_nan():
+    """A reference code that no module of fcomp.model.reference declares does not fall
+    through to another reference (the ramp, say): r is NaN, and it has no edge."""
+    code = len(REFERENCE) + 7
+    assert math.isnan(reference.reference(code, 1.0, 2.0, 0.5, 4.0, 0.25))
+    p = pack(make_params({}))._replace(reference_kind=code)
+    assert reference.next_edge(p, 0.0) == math.inf
+
+
 def test_reference_filter_is_first_order_eq67():
     """r_f of H_p(s) = 1/(1 + s/w_pc) on a unit step: 1 - exp(-w_pc t)."""
     w_pc = 3.0

@@ -1,10 +1,11 @@
 """The other model choices of the paper, each declared once: its name and kernel code, the
 parameters of its own section it reads, and its law.
 
-These are the sign in the compensation, the velocity predictor, the reference signal, the
-controller form, the step method and the delay interpolation, and (from
-fcomp.model.observer_g, which declares each with its laws in a module of its own, as
-fcomp.model.friction declares the friction laws) the observer function g. The
+These are the sign in the compensation, the velocity predictor, the controller form, the
+step method and the delay interpolation, and (from fcomp.model.observer_g and
+fcomp.model.reference, which declare each with its laws in a module of its own, as
+fcomp.model.friction declares the friction laws) the observer function g and the
+reference signal. The
 registry's names and codes (fcomp.model.registry) and the rule of which parameters act on a
 run (fcomp.model.relevance) are derived from these declarations. The laws are compiled in
 fcomp/sim/blocks/.
@@ -18,6 +19,11 @@ from typing import Callable
 #: Observer functions g(v) of eqs. (3)-(4) / (32)-(33), one module each, with their laws
 #: (fcomp.model.observer_g); each has g' in sector [0, inf].
 from fcomp.model.observer_g import G_FUNCTIONS
+
+#: Reference signals r(t) entering the reference filter H_p(s), eq. (67), one module each,
+#: with their laws (fcomp.model.reference); each reads the amplitude besides its own
+#: parameters.
+from fcomp.model.reference import REFERENCES
 
 
 @dataclass(frozen=True)
@@ -74,16 +80,6 @@ PREDICTORS = (
               lambda T_d, c: (T_d / 2.0, T_d**2 / 12.0)),
     Predictor("general", 7, ("N", "coeffs"), "user coefficients c_1..c_n (Figure 3)",
               lambda T_d, c: tuple(c)),
-)
-
-#: Reference signals r(t) entering the reference filter H_p(s), eq. (67); each reads the
-#: amplitude besides its own parameters.
-REFERENCES = (
-    Variant("step", 0, ("start",), "a step of the amplitude at start"),
-    Variant("square", 1, ("period",), "a square wave"),
-    Variant("triangle", 2, ("period",), "a triangle wave"),
-    Variant("sine", 3, ("frequency",), "a sine"),
-    Variant("ramp", 4, ("start",), "a ramp of slope amplitude from start"),
 )
 
 #: Smith-predictor controller forms: step tracking eqs. (55)-(57), (61)-(63); ramp
