@@ -459,8 +459,10 @@ def test_step_like_references_are_held_over_a_steps_stages(kind):
 @pytest.mark.parametrize("kind", list(REFERENCE))
 def test_a_references_edges_are_where_its_definition_jumps_or_bends(kind):
     """next_edge (the event method's segment ends) against the oracle's waveform: r or its
-    slope jumps at each edge it gives and nowhere between two (sampled on a fine grid), and
-    the compiled signal is the declared law to the bit."""
+    slope jumps at each edge it gives (a second difference across it of order h or more)
+    and nowhere between two (of order h^2 on a grid of step h, whose stencils would catch
+    any jump or bend: one of them holds it within h/2 of its centre), and the compiled
+    signal is the declared law to the bit."""
     from fcomp.model.reference import REFERENCES
 
     decl = next(r for r in REFERENCES if r.name == kind)
@@ -476,14 +478,22 @@ def test_a_references_edges_are_where_its_definition_jumps_or_bends(kind):
     expected = {"step": [0.5], "ramp": [0.5], "sine": [],
                 "square": [2.0, 4.0, 6.0, 8.0], "triangle": [1.0, 3.0, 5.0, 7.0]}[kind]
     assert edges == pytest.approx(expected, abs=1e-12)
-    h = 1e-4  # second differences of the oracle: O(h^2) where smooth, O(h) or more at a kink
-    for t in np.arange(0.01, 9.0, 0.013):
-        r0, r1, r2 = (_reference_oracle(kind, t + d) for d in (-h, 0.0, h))
-        smooth = abs(r0 - 2 * r1 + r2) < 1e-6
-        near = any(abs(t - e) <= h for e in expected)
-        assert smooth or near, (kind, t)
-        assert reference.reference(REFERENCE[kind], t, 2.0, 0.5, 4.0, 0.25) == \
-            decl.signal(t, 2.0, 0.5, 4.0, 0.25)
+    h = 5e-4  # second differences: below A (2 pi f)^2 h^2 = 1.3e-6 where smooth; at least
+    # (slope jump) h / 2 = 5e-4 (the ramp's) within h/2 of a bend, more at a jump
+
+    def bend(t):
+        return abs(_reference_oracle(kind, t - h) - 2 * _reference_oracle(kind, t)
+                   + _reference_oracle(kind, t + h))
+
+    for e in expected:
+        assert bend(e + h / 4) > 1e-4, (kind, e)
+    bounds = [0.0, *expected, 9.0]
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        for t in np.arange(a + 2 * h, b - 2 * h, h):
+            assert bend(t) < 1e-5, (kind, t)
+        for t in np.linspace(a, b, 23)[1:-1]:
+            assert reference.reference(REFERENCE[kind], t, 2.0, 0.5, 4.0, 0.25) == \
+                decl.signal(t, 2.0, 0.5, 4.0, 0.25)
 
 
 def test_a_reference_code_of_no_signal_gives_nan():

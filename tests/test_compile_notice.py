@@ -141,6 +141,10 @@ def test_the_digest_covers_every_module_the_kernels_compile_from():
     compiled = {"fcomp.sim.kernel", "fcomp.sim.events", "fcomp.sim.packing",
                 *(m for m in graph.modules if m.startswith("fcomp.sim.blocks."))}
     imported = {n for m in compiled for n in graph.find_modules_directly_imported_by(m)}
+    # a package imported for what it gathers (fcomp.model.reference: the modules that
+    # declare each reference and its laws) brings its modules' text into the kernels
+    imported |= {m for m in graph.modules for n in imported - {"fcomp.model.params"}
+                 if m.startswith(n + ".")}
     package = Path(jit.__file__).resolve().parents[1]
     digested = {p.relative_to(package.parent).with_suffix("").as_posix().replace("/", ".")
                 .removesuffix(".__init__")  # a package is its __init__.py

@@ -94,6 +94,7 @@ def test_a_saved_cache_entry_removes_the_files_no_index_will_name(tmp_path):
         "other_function": "kernel.simulate_kernel_other-127.py311.1.nbc",
         "other_index": "kernel.push-110.py311.nbi",
         "other_python": "kernel.simulate_kernel-127.py312.3.nbc",
+        "cut_short": "kernel.simulate_kernel-127.py311.nbi.tmp.0123456789abcdef",
     }
     for what, name in names.items():
         (tmp_path / name).write_bytes(b"code")
@@ -102,35 +103,38 @@ def test_a_saved_cache_entry_removes_the_files_no_index_will_name(tmp_path):
     f = KeyedDataFile(str(tmp_path), "kernel.simulate_kernel-127.py311", "stamp after the edit")
     f.save("generic", "code of generic")
     f.save("specialised", "code of specialised")
-    assert f.load("generic") == "code of generic"
-    assert f.load("specialised") == "code of specialised"
     left = {p.name for p in tmp_path.iterdir()}
-    gone = {"orphan", "numbered", "moved_index", "moved_data"}
+    gone = {"orphan", "numbered", "moved_index", "moved_data", "cut_short"}
     assert left & {names[w] for w in gone} == set()
     assert {names[w] for w in names.keys() - gone} <= left
     assert len(list(tmp_path.glob("kernel.simulate_kernel-127.py311.*.nbc"))) == 3
+    # the files the index names stay, however old
+    for path in tmp_path.iterdir():
+        os.utime(path, (old, old))
+    f.save("third", "code of third")
+    assert [f.load(k) for k in ("generic", "specialised", "third")] == [
+        "code of generic", "code of specialised", "code of third"]
 
 
 def test_a_saved_cache_entry_drops_the_entries_of_kernel_sources_since_changed(tmp_path):
     """RepairingCache's keys end with the digest of the kernel sources: an entry saved
     after an edit of a block (the kernel's own file, and so numba's stamp, unchanged) drops
-    the entries of the digest before from the index, and their code once old enough."""
+    the entries of other digests from the index once their code is a day old (younger
+    ones load again after a switch of branches), and their code once unnamed."""
     import os
     import time
 
-    from fcomp.sim.jit import ORPHAN_AGE_S, KeyedDataFile, RepairingCache, sources_digest
+    from fcomp.sim.jit import OTHER_SOURCES_AGE_S, KeyedDataFile, RepairingCache, sources_digest
 
-    def make():
-        return KeyedDataFile(str(tmp_path), "kernel.simulate_kernel-127.py311", "stamp",
-                             current=RepairingCache._of_these_sources)
-
-    f = make()
-    f.save(("sig", "before the edit"), "old code")
-    old = time.time() - 2 * ORPHAN_AGE_S
+    f = KeyedDataFile(str(tmp_path), "kernel.simulate_kernel-127.py311", "stamp",
+                      current=RepairingCache._of_these_sources)
+    f.save(("sig", "a day before"), "old code")
+    old = time.time() - 2 * OTHER_SOURCES_AGE_S
     for path in tmp_path.iterdir():
         os.utime(path, (old, old))
-    f = make()
+    f.save(("sig", "this morning"), "other branch's code")
     f.save(("sig", sources_digest()), "new code")
     assert f.load(("sig", sources_digest())) == "new code"
-    assert list(f._load_index()) == [("sig", sources_digest())]
-    assert len(list(tmp_path.glob("*.nbc"))) == 1
+    assert f.load(("sig", "this morning")) == "other branch's code"
+    assert set(f._load_index()) == {("sig", sources_digest()), ("sig", "this morning")}
+    assert len(list(tmp_path.glob("*.nbc"))) == 2

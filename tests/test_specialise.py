@@ -254,9 +254,11 @@ def test_a_tuning_specialises_its_evaluations(tmp_path, monkeypatch):
     assert summary.ran > 0 and len(asked) == summary.ran and len(set(asked)) == 1
 
 
-def test_a_combination_numba_cannot_compile_runs_on_the_generic_kernel():
+def test_a_combination_numba_cannot_compile_runs_on_the_generic_kernel(monkeypatch):
     """One warning line naming numba's error, and the generic kernel's result."""
     from numba.core.errors import TypingError
+
+    monkeypatch.setattr(specialise, "_UNCOMPILABLE", set())
 
     class Failing:
         overloads: dict = {}

@@ -84,6 +84,9 @@ def sources_digest(root: Path = Path(__file__).resolve().parents[1]) -> str:
 #: Seconds after which a cache file that no index names is removed (KeyedDataFile): far
 #: longer than a save takes, from its data to its index entry.
 ORPHAN_AGE_S = 600.0
+#: Seconds after which an index entry of other kernel sources is dropped (KeyedDataFile):
+#: a day's branch switches and bisections load their kernels again, as before.
+OTHER_SOURCES_AGE_S = 86400.0
 
 
 class KeyedDataFile(IndexDataCacheFile):
@@ -98,12 +101,13 @@ class KeyedDataFile(IndexDataCacheFile):
     only; a lost race loses an index entry, which the next process compiles again. The
     data are written before the index names them.
 
-    When an entry is saved, the index drops the entries of keys that ``current`` says no
-    process will ask for again (RepairingCache: those of kernel sources since changed),
-    and the files no index entry names are removed (:meth:`_remove_orphans`): otherwise
-    every edit of the kernels' sources would leave their compiled code behind, a key
-    holding the sources' digest, so that no later key takes that file's name as a number
-    would."""
+    When an entry is saved, the index drops the entries of keys that ``current`` says are
+    of other sources (RepairingCache: kernel sources since changed, or a process still
+    running sources from before an edit) once their file is :data:`OTHER_SOURCES_AGE_S`
+    old, and the files no index entry names are removed (:meth:`_remove_orphans`):
+    otherwise every edit of the kernels' sources would leave their compiled code behind,
+    a key holding the sources' digest, so that no later key takes that file's name as a
+    number would."""
 
     def __init__(self, cache_path, filename_base, source_stamp, current=None):
         super().__init__(cache_path, filename_base, source_stamp)
@@ -117,22 +121,32 @@ class KeyedDataFile(IndexDataCacheFile):
         self._save_data(name, data)
         overloads = self._load_index()
         if self._current is not None:
-            overloads = {k: v for k, v in overloads.items() if self._current(k)}
+            recent = time.time() - OTHER_SOURCES_AGE_S
+            overloads = {k: v for k, v in overloads.items()
+                         if self._current(k) or self._saved_after(v, recent)}
         overloads[key] = name
         self._save_index(overloads)
         self._remove_orphans(set(overloads.values()))
 
+    def _saved_after(self, name: str, instant: float) -> bool:
+        """Whether the data file ``name`` is there and was written after ``instant``."""
+        try:
+            return os.stat(os.path.join(self._cache_path, name)).st_mtime > instant
+        except OSError:
+            return False
+
     def _remove_orphans(self, named: set[str]) -> None:
         """Delete this function's files that no process will read: its data files that
         the index does not name (``named``), and its index and data files at another line
-        of its source file. numba keys an index by the stamp of the source file (its time
-        and size), so these hold the code of a source since changed, or lost a race of
-        two saves. A file younger than :data:`ORPHAN_AGE_S` is left: it may be another
-        process's save in progress, its data written before its index entry."""
+        of its source file, and numba's temporary files of a write cut short. numba keys
+        an index by the stamp of the source file (its time and size), so these hold the
+        code of a source since changed, or lost a race of two saves. A file younger than
+        :data:`ORPHAN_AGE_S` is left: it may be another process's save in progress, its
+        data written before its index entry."""
         function, _, place = self._index_name.rpartition("-")  # "kernel.simulate_kernel",
         python = place.removesuffix(".nbi").partition(".")[2]  # "127.py311.nbi" -> "py311"
         mine = re.compile(re.escape(function) + r"-\d+\." + re.escape(python)
-                          + r"(\.[0-9a-f]+\.nbc|\.nbi)")
+                          + r"(\.[0-9a-f]+\.nbc|\.nbi)(\.tmp\.[0-9a-f]+)?")
         cutoff = time.time() - ORPHAN_AGE_S
         try:
             entries = list(os.scandir(self._cache_path))

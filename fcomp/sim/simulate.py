@@ -201,7 +201,8 @@ def _takes_specialised(notice: Any) -> bool:
         params = inspect.signature(notice).parameters.values()
     except (TypeError, ValueError):  # a callable inspect cannot read: the three arguments
         return False
-    return any(q.name == "specialised" or q.kind is q.VAR_KEYWORD for q in params)
+    return any(q.kind is q.VAR_KEYWORD or q.name == "specialised" and q.kind in (
+        q.POSITIONAL_OR_KEYWORD, q.KEYWORD_ONLY) for q in params)
 
 
 def _will_compile(p: SimParams, specialised: bool = False) -> bool:

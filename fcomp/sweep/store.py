@@ -129,12 +129,12 @@ def run_schema(row: dict[str, Any]) -> pa.Schema:
     values of the same types): what a run file of that run must have. The schema depends
     only on the names and Python types of the values; it is built once per such signature
     (3 ms each, seconds for a thousand runs otherwise)."""
-    schema = _SCHEMAS.get(_signature(row))
-    return _run_table(row).schema if schema is None else schema
+    known = _SCHEMAS.get(_signature(row))
+    return _run_table(row).schema if known is None else known[0]
 
 
-_SCHEMAS: dict[tuple, pa.Schema] = {}
-_STRUCTS: dict[tuple, pa.StructType] = {}  # the struct type of each of _SCHEMAS
+#: A row's signature (:func:`_signature`) -> its schema and the struct type of that schema.
+_SCHEMAS: dict[tuple, tuple[pa.Schema, pa.StructType]] = {}
 
 
 def _signature(row: dict[str, Any]) -> tuple:
@@ -355,13 +355,11 @@ def _run_table(row: dict[str, Any]) -> pa.RecordBatch:
     ``from_pylist``, which converts column by column)."""
     values = _missing_to_null(row)
     key = _signature(row)
-    schema = _SCHEMAS.get(key)
-    if schema is None:
+    if key not in _SCHEMAS:
         table = pa.Table.from_pylist([values])
         schema = pa.schema([f.with_type(_column_type(f)) for f in table.schema])
-        _SCHEMAS[key] = schema
-        _STRUCTS[key] = pa.struct(list(schema))
-    return pa.RecordBatch.from_struct_array(pa.array([values], type=_STRUCTS[key]))
+        _SCHEMAS[key] = schema, pa.struct(list(schema))
+    return pa.RecordBatch.from_struct_array(pa.array([values], type=_SCHEMAS[key][1]))
 
 
 def read_run(out: Path, run_hash: str, schema: pa.Schema | None = None) -> dict[str, Any] | None:

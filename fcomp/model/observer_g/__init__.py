@@ -20,8 +20,12 @@ from fcomp.model.observer_g._spec import GFunction
 
 def _discover() -> tuple[GFunction, ...]:
     """The ``G`` of every module of this package, by code."""
-    found = [importlib.import_module(f"{__name__}.{info.name}").G
-             for info in pkgutil.iter_modules(__path__) if not info.name.startswith("_")]
+    found = []
+    for info in pkgutil.iter_modules(__path__):
+        if not info.name.startswith("_"):
+            declared = importlib.import_module(f"{__name__}.{info.name}").G
+            assert declared.name == info.name, f"{info.name}.py declares {declared.name!r}"
+            found.append(declared)
     return tuple(sorted(found, key=lambda g: g.code))
 
 

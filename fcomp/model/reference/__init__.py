@@ -20,8 +20,12 @@ from fcomp.model.reference._spec import ReferenceSignal, periodic_edge
 
 def _discover() -> tuple[ReferenceSignal, ...]:
     """The ``R`` of every module of this package, by code."""
-    found = [importlib.import_module(f"{__name__}.{info.name}").R
-             for info in pkgutil.iter_modules(__path__) if not info.name.startswith("_")]
+    found = []
+    for info in pkgutil.iter_modules(__path__):
+        if not info.name.startswith("_"):
+            declared = importlib.import_module(f"{__name__}.{info.name}").R
+            assert declared.name == info.name, f"{info.name}.py declares {declared.name!r}"
+            found.append(declared)
     return tuple(sorted(found, key=lambda r: r.code))
 
 

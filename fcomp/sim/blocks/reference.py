@@ -18,6 +18,7 @@ compiled_law(periodic_edge)
 #: The references read at the major step and held over its stages, as the bits of one
 #: integer (a constant of the compiled code), from their declarations.
 HELD = sum(1 << r.code for r in REFERENCES if r.held)
+assert all(0 <= r.code < 63 for r in REFERENCES), "a reference code beyond the mask's bits"
 
 _SIGNAL, _EDGE = "t, amplitude, start, period, frequency", "t, start, period"
 
