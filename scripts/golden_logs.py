@@ -18,7 +18,7 @@ import numpy as np
 
 from fcomp import make_params, simulate
 from fcomp.model.friction import MODELS
-from fcomp.model.variants import PREDICTORS
+from fcomp.model.predictor import PREDICTORS
 
 OUT = Path(__file__).resolve().parents[1] / "tests" / "golden" / "kernel_logs.npz"
 TABLE2 = {"controller.Kp": 4.0, "controller.Kv": 20.0, "reference.filter": False,
@@ -104,7 +104,7 @@ for _m in MODELS:
             "measurement.delay": 0.2, "solver.method": "rk4_events", "solver.step": 2.5e-4,
             "solver.horizon": 2.0}
 
-#: Likewise every predictor that no case above names (fcomp.model.variants.PREDICTORS): one
+#: Likewise every predictor that no case above names (fcomp.model.predictor): one
 #: run under the fixed-step and one under the event method, each at Table 2's settings
 #: (with two coefficients of the pade2 kind at T_d = 0.1 for one that reads
 #: predictor.coeffs).

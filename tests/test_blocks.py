@@ -29,7 +29,7 @@ from fcomp.sim.blocks import delay, friction, observer, predictor, reference
 from fcomp.sim.packing import pack
 from fcomp.model.registry import (DELAY_INTERP, FRICTION, G_FUNCTION, MAX_PREDICTOR_ORDER,
                                   PREDICTOR, REFERENCE)
-from fcomp.model.variants import PREDICTORS as PREDICTOR_DECLARATIONS
+from fcomp.model.predictor import PREDICTORS as PREDICTOR_DECLARATIONS
 
 # --------------------------------------------------------------------------------------
 # Velocity predictors
@@ -153,7 +153,7 @@ def test_compiled_predictors_equal_their_python_source():
 
 
 def test_declared_coefficients_are_the_papers_and_fit_the_kernel():
-    """Each predictor's declaration (fcomp.model.variants) gives the paper's c_j (to
+    """Each predictor's declaration (fcomp.model.predictor) gives the paper's c_j (to
     round-off: eq. 28's factorial ratios are computed here, not written as T_d/2) and the
     order the paper names: eq. (28) n = 1 one filter, n = 2 two; exact and none
     none; heun one, its filter of D v_o (eq. 24). A declaration over MAX_PREDICTOR_ORDER

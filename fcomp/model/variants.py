@@ -1,11 +1,11 @@
 """The other model choices of the paper, each declared once: its name and kernel code, the
 parameters of its own section it reads, and its law.
 
-These are the sign in the compensation, the velocity predictor, the controller form, the
-step method and the delay interpolation, and (from fcomp.model.observer_g and
-fcomp.model.reference, which declare each with its laws in a module of its own, as
-fcomp.model.friction declares the friction laws) the observer function g and the
-reference signal. The
+These are the sign in the compensation, the controller form, the step method and the
+delay interpolation, and (from fcomp.model.observer_g, fcomp.model.reference and
+fcomp.model.predictor, which declare each in a module of its own with its laws, as
+fcomp.model.friction declares the friction laws) the observer function g, the reference
+signal and the velocity predictor. The
 registry's names and codes (fcomp.model.registry) and the rule of which parameters act on a
 run (fcomp.model.relevance) are derived from these declarations. The laws are compiled in
 fcomp/sim/blocks/.
@@ -14,7 +14,6 @@ fcomp/sim/blocks/.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
 
 #: Observer functions g(v) of eqs. (3)-(4) / (32)-(33), one module each, with their laws
 #: (fcomp.model.observer_g); each has g' in sector [0, inf].
@@ -24,6 +23,11 @@ from fcomp.model.observer_g import G_FUNCTIONS
 #: with their laws (fcomp.model.reference); each reads the amplitude besides its own
 #: parameters.
 from fcomp.model.reference import REFERENCES
+
+#: Velocity predictors producing v_hat from the delayed measurement v_o (Figure 3), one
+#: module each, with the coefficients they give the general structure
+#: (fcomp.model.predictor).
+from fcomp.model.predictor import PREDICTORS, Predictor
 
 
 @dataclass(frozen=True)
@@ -45,42 +49,6 @@ SIGNS = (
     Variant("tanh", 2, ("sign_eps",), "tanh(v_hat / sign_eps)"),
 )
 
-
-def _no_coefficients(T_d: float, coeffs: tuple[float, ...]) -> tuple[float, ...]:
-    return ()
-
-
-@dataclass(frozen=True)
-class Predictor(Variant):
-    """A velocity predictor, with the coefficients c_1..c_n it gives the general structure
-    v_hat = v_o + sum_j c_j D^j v_o (D the filter L(s) of eq. 26; fcomp.sim.blocks.predictor)
-    as a function of the delay T_d the model assumes and of predictor.coeffs. Their number
-    is the predictor's order, the filters of that structure it moves; none for exact and
-    none. heun, wired as eqs. (24)-(25) rather than through c, declares one: its order."""
-
-    coefficients: Callable[[float, tuple[float, ...]], tuple[float, ...]] = _no_coefficients
-
-
-#: Velocity predictors producing v_hat from the delayed measurement v_o (Figure 3). All but
-#: exact, none and heun are the general n-th order structure v_hat = v_o + sum c_j D^j v_o
-#: with D the filter L(s) of eq. (26) (coefficient N), and differ by their coefficients
-#: alone; heun is wired literally as eqs. (24)-(25) (its one declared c_1 only sets its
-#: order: the kernel reads T_d itself).
-PREDICTORS = (
-    Predictor("exact", 0, (), "oracle: v_hat = v (the rows with v(t) exactly known)"),
-    Predictor("none", 1, (), "v_hat = v_o (the rows without prediction)"),
-    Predictor("euler", 2, ("N",), "eq. (23): c1 = T_d", lambda T_d, c: (T_d,)),
-    Predictor("pade1", 3, ("N",), "inverse 1st-order Pade, eq. (28) n = 1: c1 = T_d/2",
-              lambda T_d, c: (T_d / 2.0,)),
-    Predictor("heun", 4, ("N",), "eqs. (24)-(25): the Euler prediction's derivative "
-                                 "through its own L(s)", lambda T_d, c: (T_d,)),
-    Predictor("pade2", 5, ("N",), "eq. (31) n = 2 (Maclaurin): c = [T_d, T_d^2/2]",
-              lambda T_d, c: (T_d, T_d**2 / 2.0)),
-    Predictor("pade2_eq28", 6, ("N",), "eq. (28) n = 2: c = [T_d/2, T_d^2/12]",
-              lambda T_d, c: (T_d / 2.0, T_d**2 / 12.0)),
-    Predictor("general", 7, ("N", "coeffs"), "user coefficients c_1..c_n (Figure 3)",
-              lambda T_d, c: tuple(c)),
-)
 
 #: Smith-predictor controller forms: step tracking eqs. (55)-(57), (61)-(63); ramp
 #: tracking eqs. (58)-(60), (64)-(66); or no feedback at all, for friction experiments on

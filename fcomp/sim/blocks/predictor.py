@@ -5,8 +5,8 @@ differentiator L(s) = sN/(s + N) of eq. (26) and D^j a cascade of j such filters
 reading of the lost Figure 3; reconstruction.md item 5). The named predictors (euler,
 eq. 23; pade1, eq. 28 with n = 1; pade2, eq. 31 with n = 2; pade2_eq28; general, the
 user's) are coefficient vectors over that one structure, each declared with its
-coefficients in fcomp.model.variants.PREDICTORS: a predictor of that structure is one
-declaration, and nothing here names it.
+coefficients in a module of fcomp.model.predictor: a predictor of that structure is one
+module, and nothing here names it.
 
 ``heun`` is wired literally as eqs. (24)-(25): the Euler prediction v^j = v_o + T_d D v_o is
 differentiated through its own L(s), and v_hat = v_o + T_d/2 (D v_o + D v^j). Its transfer
@@ -20,12 +20,12 @@ import numpy as np
 
 from fcomp.sim.jit import njit
 from fcomp.model.registry import MAX_PREDICTOR_ORDER, PREDICTOR
-from fcomp.model.variants import PREDICTORS
+from fcomp.model.predictor import PREDICTORS
 
 EXACT, NONE, HEUN = PREDICTOR["exact"], PREDICTOR["none"], PREDICTOR["heun"]
 
 
-#: The predictors' declarations (fcomp.model.variants), by name.
+#: The predictors' declarations (fcomp.model.predictor), by name.
 _DECLARED = {v.name: v for v in PREDICTORS}
 
 
