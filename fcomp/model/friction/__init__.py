@@ -22,24 +22,14 @@ import functools
 import hashlib
 import importlib
 import os
-import pkgutil
 import sys
 from pathlib import Path
 
+from fcomp.model.declared import declared
 from fcomp.model.friction._spec import FrictionModel, sgn
 
-
-def _discover() -> tuple[FrictionModel, ...]:
-    """The ``MODEL`` of every module of this package, by code."""
-    found = []
-    for info in pkgutil.iter_modules(__path__):
-        if not info.name.startswith("_"):
-            found.append(importlib.import_module(f"{__name__}.{info.name}").MODEL)
-    return tuple(sorted(found, key=lambda m: m.code))
-
-
 #: Every friction model, by code.
-MODELS: tuple[FrictionModel, ...] = _discover()
+MODELS: tuple[FrictionModel, ...] = declared(__name__, __path__, "MODEL")
 #: name -> model.
 BY_NAME = {m.name: m for m in MODELS}
 

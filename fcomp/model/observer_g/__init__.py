@@ -12,24 +12,10 @@ parametrisation from the registry. Adding a function g is adding a module here
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
-
+from fcomp.model.declared import declared
 from fcomp.model.observer_g._spec import GFunction
 
-
-def _discover() -> tuple[GFunction, ...]:
-    """The ``G`` of every module of this package, by code."""
-    found = []
-    for info in pkgutil.iter_modules(__path__):
-        if not info.name.startswith("_"):
-            declared = importlib.import_module(f"{__name__}.{info.name}").G
-            assert declared.name == info.name, f"{info.name}.py declares {declared.name!r}"
-            found.append(declared)
-    return tuple(sorted(found, key=lambda g: g.code))
-
-
 #: Every observer function g, by code.
-G_FUNCTIONS: tuple[GFunction, ...] = _discover()
+G_FUNCTIONS: tuple[GFunction, ...] = declared(__name__, __path__, "G")
 
 __all__ = ["GFunction", "G_FUNCTIONS"]

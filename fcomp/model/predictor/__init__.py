@@ -11,24 +11,10 @@ that structure is adding a module here (docs/model.md, "Adding another model cho
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
-
+from fcomp.model.declared import declared
 from fcomp.model.predictor._spec import Predictor
 
-
-def _discover() -> tuple[Predictor, ...]:
-    """The ``P`` of every module of this package, by code."""
-    found = []
-    for info in pkgutil.iter_modules(__path__):
-        if not info.name.startswith("_"):
-            declared = importlib.import_module(f"{__name__}.{info.name}").P
-            assert declared.name == info.name, f"{info.name}.py declares {declared.name!r}"
-            found.append(declared)
-    return tuple(sorted(found, key=lambda p: p.code))
-
-
 #: Every velocity predictor, by code.
-PREDICTORS: tuple[Predictor, ...] = _discover()
+PREDICTORS: tuple[Predictor, ...] = declared(__name__, __path__, "P")
 
 __all__ = ["Predictor", "PREDICTORS"]

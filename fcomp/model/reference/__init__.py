@@ -12,24 +12,10 @@ adding a module here (docs/model.md, "Adding another model choice").
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
-
+from fcomp.model.declared import declared
 from fcomp.model.reference._spec import ReferenceSignal, periodic_edge
 
-
-def _discover() -> tuple[ReferenceSignal, ...]:
-    """The ``R`` of every module of this package, by code."""
-    found = []
-    for info in pkgutil.iter_modules(__path__):
-        if not info.name.startswith("_"):
-            declared = importlib.import_module(f"{__name__}.{info.name}").R
-            assert declared.name == info.name, f"{info.name}.py declares {declared.name!r}"
-            found.append(declared)
-    return tuple(sorted(found, key=lambda r: r.code))
-
-
 #: Every reference signal, by code.
-REFERENCES: tuple[ReferenceSignal, ...] = _discover()
+REFERENCES: tuple[ReferenceSignal, ...] = declared(__name__, __path__, "R")
 
 __all__ = ["ReferenceSignal", "REFERENCES", "periodic_edge"]
