@@ -6,7 +6,8 @@ PATH is another checkout of fcomp (for example ``git worktree add /tmp/before HE
 Each repetition runs one fresh process per checkout, alternating A B A B, and each process
 times one ``simulate()`` call in process CPU time (numba cache warm; CPU time leaves out
 waiting for a core on a shared machine) for a Coulomb and a LuGre run at h = 1e-5 under
-plain RK4 and a Coulomb run at h = 1e-4 under rk4_events. Medians per step are printed as a markdown table; the logs
+plain RK4 and a Coulomb run at h = 1e-4 under rk4_events. Medians per step are printed as a
+markdown table, with the median and range of the repetitions' own ratios; the logs
 of the two checkouts are compared too (bit-identical or not).
 """
 
@@ -63,13 +64,19 @@ def main() -> None:
     for _ in range(a.reps):
         for name, path in sides.items():
             runs[name].append(child(path, a.horizon))
-    print(f"| friction | this ns/step | other ns/step | this / other | logs bit-identical |")
-    print("|---|---|---|---|---|")
+    print("| friction | this ns/step | other ns/step | this / other | this / other, per "
+          "repetition: median (range) | logs bit-identical |")
+    print("|---|---|---|---|---|---|")
     for fr in ("coulomb", "lugre", "coulomb rk4_events"):
         med = {n: statistics.median(r[fr]["ns_per_step"] for r in rs) for n, rs in runs.items()}
+        # each repetition's two processes ran one after the other: their ratio leaves out
+        # the machine's slower drifts, which move both
+        pair = [a[fr]["ns_per_step"] / b[fr]["ns_per_step"]
+                for a, b in zip(runs["this"], runs["other"])]
         same = runs["this"][0][fr]["log"] == runs["other"][0][fr]["log"]
         print(f"| {fr} | {med['this']:.0f} | {med['other']:.0f} | "
-              f"{med['this'] / med['other']:.3f} | {'yes' if same else 'no'} |")
+              f"{med['this'] / med['other']:.3f} | {statistics.median(pair):.3f} "
+              f"({min(pair):.3f}-{max(pair):.3f}) | {'yes' if same else 'no'} |")
 
 
 if __name__ == "__main__":

@@ -107,7 +107,9 @@ def per_run_parts(exp) -> dict[str, float]:
 def response_formats(exp, reps: int = 30) -> dict[str, dict[str, float]]:
     """Time (median ms) and size (kB) of one Table 2 response file, as fcomp writes it and
     in the format it wrote before (zstd, with dictionaries and statistics), both written
-    the same way (fcomp.sweep.store._small_write), so that the formats alone differ."""
+    the same way (fcomp.sweep.store._small_write), so that the formats alone differ; and
+    the floor of any file of its floats, an uncompressed Arrow IPC file (no encoding: one
+    copy and one write, fcomp.sweep.store._write_bytes)."""
     import numpy as np
     import pyarrow as pa
 
@@ -129,7 +131,18 @@ def response_formats(exp, reps: int = 30) -> dict[str, dict[str, float]]:
             store._small_write(table, path, compression="zstd")
             return path
 
-        for name, write in (("now", now), ("before", before)):
+        def floor(i):  # no encoding, no compression: one copy of the floats and one write
+            import pyarrow.ipc as ipc
+
+            path = Path(d) / f"floor{i}.arrow"
+            table = pa.table({k: np.asarray(v, dtype=float) for k, v in response.items()})
+            sink = pa.BufferOutputStream()
+            with ipc.new_file(sink, table.schema) as writer:
+                writer.write_table(table)
+            store._write_bytes(sink.getvalue().to_pybytes(), path)
+            return path
+
+        for name, write in (("now", now), ("before", before), ("floor", floor)):
             times = []
             for i in range(reps):
                 t0 = time.perf_counter()
@@ -219,6 +232,24 @@ def markdown(d: dict) -> str:
                  f"written now takes {f['now']['ms']:.1f} ms and {f['now']['kB']:.0f} kB, in "
                  f"the former format (zstd with dictionaries) {f['before']['ms']:.1f} ms and "
                  f"{f['before']['kB']:.0f} kB.")
+        if "floor" in f:
+            # shares of the kernel's time from per_run_parts' process; the floor scales the
+            # response file by its time against the file as written, both timed here
+            left = 100 * (0.1 - (p["metrics"] + p["row"]) / p["kernel"])
+            share = 100 * p["response"] / p["kernel"]
+            floor = share * f["floor"]["ms"] / f["now"]["ms"]
+            L.append(f"- Issue 23's bound, a fixed cost within 10 % of the kernel's time, "
+                     f"leaves a Table 2 run's response file {left:.1f} % of it after the "
+                     f"metrics and the row file; the file as written takes {share:.1f} %. "
+                     f"The cheapest file of the response's floats, uncompressed Arrow IPC "
+                     f"(no encoding: one copy and one write, {f['floor']['kB']:.0f} kB), "
+                     f"takes {f['floor']['ms']:.2f} ms where the file as written takes "
+                     f"{f['now']['ms']:.2f} ms (both timed in one process), so at best "
+                     f"{floor:.1f} %: "
+                     + ("within the bound, at the floor's size." if floor <= left
+                        else "the bound is out of reach on Table 2 while each run keeps its "
+                        "response on disk (for fcomp show, and to measure a row again under "
+                        "new metric conventions without running it)."))
     if "report_s" in d:
         L.append(f"- `fcomp report results` (both paper tables, in a new process, imports "
                  f"included): median {statistics.median(d['report_s']):.2f} s (target < 2 s).")
