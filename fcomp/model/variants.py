@@ -1,14 +1,13 @@
 """The other model choices of the paper, each declared once: its name and kernel code, the
 parameters of its own section it reads, and its law.
 
-These are the sign in the compensation, the controller form, the step method and the
-delay interpolation, and (from fcomp.model.observer_g, fcomp.model.reference and
-fcomp.model.predictor, which declare each in a module of its own with its laws, as
-fcomp.model.friction declares the friction laws) the observer function g, the reference
-signal and the velocity predictor. The
-registry's names and codes (fcomp.model.registry) and the rule of which parameters act on a
-run (fcomp.model.relevance) are derived from these declarations. The laws are compiled in
-fcomp/sim/blocks/.
+These are the controller form, the step method and the delay interpolation, and (from
+fcomp.model.observer_g, fcomp.model.sign, fcomp.model.reference and fcomp.model.predictor,
+which declare each in a module of its own with its laws, as fcomp.model.friction declares
+the friction laws) the observer function g, the sign in the compensation, the reference
+signal and the velocity predictor. The registry's names and codes (fcomp.model.registry)
+and the rule of which parameters act on a run (fcomp.model.relevance) are derived from
+these declarations. The laws are compiled in fcomp/sim/blocks/.
 """
 
 from __future__ import annotations
@@ -18,6 +17,11 @@ from dataclasses import dataclass
 #: Observer functions g(v) of eqs. (3)-(4) / (32)-(33), one module each, with their laws
 #: (fcomp.model.observer_g); each has g' in sector [0, inf].
 from fcomp.model.observer_g import G_FUNCTIONS
+
+#: The sign of v_hat in the compensation u_c + M a_hat sgn(v_hat) and in eq. (32), one
+#: module each (fcomp.model.sign): the printed sgn, and two well-posed variants for a v_hat
+#: near 0, whose sign no sensor resolves (docs/model.md, "The sign at 0").
+from fcomp.model.sign import SIGNS
 
 #: Reference signals r(t) entering the reference filter H_p(s), eq. (67), one module each,
 #: with their laws (fcomp.model.reference); each reads the amplitude besides its own
@@ -39,15 +43,6 @@ class Variant:
     uses: tuple[str, ...]  # parameters of its section that it reads (besides the shared ones)
     law: str  # what it computes, with the paper's equation
 
-
-#: The sign of v_hat in the compensation u_c + M a_hat sgn(v_hat) and in eq. (32). The
-#: printed law is ``sgn``; the other two are well-posed variants for a v_hat near 0, whose
-#: sign no sensor resolves (docs/model.md, "The sign at 0").
-SIGNS = (
-    Variant("sgn", 0, (), "sgn(v_hat), sgn(0) = 0 (the paper's Simulink sign block)"),
-    Variant("deadband", 1, ("sign_eps",), "0 while |v_hat| <= sign_eps, else sgn(v_hat)"),
-    Variant("tanh", 2, ("sign_eps",), "tanh(v_hat / sign_eps)"),
-)
 
 
 #: Smith-predictor controller forms: step tracking eqs. (55)-(57), (61)-(63); ramp

@@ -78,9 +78,9 @@ from fcomp.sim.blocks.delay import (H_LEFT, H_MODE, H_RIGHT, H_TIME, H_VALUE, NH
                                     history_at, history_locate, history_value)
 from fcomp.sim.blocks.friction import (bristle_exact, can_stick, has_bristle, held_level,
                                        mode_friction, sgn as sign, static_level)
-from fcomp.sim.blocks.observer import (DEADBAND, SGN, TANH, compensation_estimate,
-                                       compensation_sign, g_prime, g_value, observer_rate,
-                                       raw_estimate)
+from fcomp.sim.blocks.observer import (compensation_estimate, compensation_sign, g_prime,
+                                       g_value, observer_rate, raw_estimate, sign_band,
+                                       sign_is_smooth)
 from fcomp.sim.blocks.predictor import (EXACT, NONE as NONE_PREDICTOR, predict_velocity,
                                         predictor_rate)
 from fcomp.sim.blocks.reference import next_edge
@@ -117,8 +117,9 @@ def sign_follows_mass(p):
     """Whether the compensation's sign is the mass's own direction mode (the exact
     predictor, v_hat = v) or that mode T_d ago (no prediction, v_hat = v_o, without noise
     or quantization on it): then s switches with d, or at the breakpoints d's switches
-    make, and needs no event function of its own. Only for the printed sgn."""
-    if p.observer_sign != SGN:
+    make, and needs no event function of its own. Only for the printed sgn (of three
+    values, with no dead band)."""
+    if sign_is_smooth(p) or sign_band(p) != 0.0:
         return False
     return p.predictor_name == EXACT or (p.predictor_name == NONE_PREDICTOR
                                          and p.measurement_noise_v == 0.0
@@ -150,10 +151,10 @@ def event_q(p, q, a_raw, z_rate, gp_rate):
 @njit(inline=True)
 def event_s(p, s, v_hat):
     """The compensation sign's event function in mode s."""
-    if p.observer_sign == TANH or sign_follows_mass(p):
+    if sign_is_smooth(p) or sign_follows_mass(p):
         return 1.0  # no mode; or s follows d, or d of T_d ago (switch, held_inputs)
     # s = +-1 while s v_hat > band, s = 0 while |v_hat| <= band (0 for sgn)
-    band = p.observer_sign_eps if p.observer_sign == DEADBAND else 0.0
+    band = sign_band(p)
     return s * v_hat - band if s != 0.0 else band - abs(v_hat)
 
 
@@ -178,7 +179,7 @@ def rhs_modes(t, t_held, y, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc, d, s, q):
     # projection: a_hat itself is on its bound; clip of the compensation only: the law runs
     # free and only the compensation uses the bounded value
     a_hat = a_raw if p.comp_clip else a_bound
-    if p.observer_sign == TANH:  # the smooth sign: no mode, no event
+    if sign_is_smooth(p):  # no mode, no event
         s = compensation_sign(p, v_hat)
     u = u_c + M * a_bound * s if p.observer_compensation else u_c
     F, dzb = mode_friction(p, Fc, d, v, u, zb)
@@ -494,7 +495,7 @@ def switch(p, hit, pt, modes, hints):
             s = d
     elif hit == 1:  # the compensation's sign: v_hat crosses 0 (sgn) or enters the dead
         # band (s -> 0); or leaves 0, the band, the way it goes
-        s = hints[1] if s == 0.0 else (0.0 if p.observer_sign == DEADBAND else -s)
+        s = hints[1] if s == 0.0 else (0.0 if sign_band(p) > 0.0 else -s)
     elif q == FREE:  # the estimate reaches a bound
         q = LOWER if sig[5] < 0.5 * p.observer_a_max else UPPER
         if p.projection:

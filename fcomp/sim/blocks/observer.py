@@ -6,7 +6,9 @@
 The printed (32) reads dz/dt = g'(v_hat)*u/M; with the compensation on, u/M - a_hat*sgn(v_hat)
 is exactly the controller's own output u_c/M, so the two readings agree whenever the estimate
 is fed back unclipped. The functions g, each declared with its laws in a module of
-fcomp.model.observer_g, all have g' in sector [0, inf] (Remark 1).
+fcomp.model.observer_g, all have g' in sector [0, inf] (Remark 1); the signs of v_hat in the
+compensation and in (32), each declared in a module of fcomp.model.sign, are compiled here
+too.
 """
 
 from __future__ import annotations
@@ -14,10 +16,13 @@ from __future__ import annotations
 import math
 
 from fcomp.model.observer_g import G_FUNCTIONS
-from fcomp.model.registry import SIGN
+from fcomp.model.sign import SIGNS
 from fcomp.sim.jit import branch, njit
 
-SGN, DEADBAND, TANH = SIGN["sgn"], SIGN["deadband"], SIGN["tanh"]
+#: The signs of three values, -1, 0 and +1 (those that declare a dead band: rk4_events
+#: makes them a mode), as the bits of one integer (a constant of the compiled code).
+STEPPED = sum(1 << s.code for s in SIGNS if s.band is not None)
+assert all(0 <= s.code < 63 for s in SIGNS), "a sign code beyond the mask's bits"
 
 
 _G_ARGS = "v, k, alpha, mu"
@@ -50,18 +55,45 @@ def g_prime(code: int, v: float, k: float, alpha: float, mu: float) -> float:
 
 
 @njit(inline=True)
+def _no_sign(code, v, eps):
+    """NaN for a code of no sign: its run diverges at once."""
+    return math.nan
+
+
+@njit(inline=True)
+def _no_band(code, eps):
+    """NaN: no dead band for a code of no sign."""
+    return math.nan
+
+
+#: s(v_hat) of the sign ``code`` (fcomp.model.sign), and the dead band of a sign of three
+#: values, dispatched on its code (fcomp.sim.jit.branch)
+_sign = branch("sign_value", "v, eps", {s.code: (s.value, "v, eps") for s in SIGNS}, _no_sign)
+_band = branch("sign_band", "eps", {s.code: (s.band, "eps") for s in SIGNS
+                                    if s.band is not None}, _no_band)
+
+
+@njit(inline=True)
 def compensation_sign(p, v_hat: float) -> float:
-    """The sign of v_hat in u = u_c + M a_hat sgn(v_hat) and in eq. (32): sgn with
-    sgn(0) = 0 as printed; or, with observer.sign, 0 inside the dead band |v_hat| <= eps,
-    or the smooth tanh(v_hat / eps). Both variants tend to sgn as eps -> 0."""
-    if p.observer_sign == TANH:
-        return math.tanh(v_hat / p.observer_sign_eps)
-    band = p.observer_sign_eps if p.observer_sign == DEADBAND else 0.0
-    if v_hat > band:
-        return 1.0
-    if v_hat < -band:
-        return -1.0
-    return 0.0
+    """The sign of v_hat in u = u_c + M a_hat sgn(v_hat) and in eq. (32), as observer.sign
+    chooses (fcomp.model.sign): sgn with sgn(0) = 0 as printed; 0 inside the dead band
+    |v_hat| <= eps; or the smooth tanh(v_hat / eps). Both variants tend to sgn as
+    eps -> 0."""
+    return _sign(p.observer_sign, v_hat, p.observer_sign_eps)
+
+
+@njit(inline=True)
+def sign_is_smooth(p) -> bool:
+    """Whether the run's sign is smooth (no dead band declared): rk4_events gives it no
+    mode and no event."""
+    return ((STEPPED >> p.observer_sign) & 1) == 0
+
+
+@njit(inline=True)
+def sign_band(p) -> float:
+    """The dead band's half-width [m/s] of the run's sign of three values: 0 while
+    |v_hat| <= band, sgn(v_hat) outside (0 for the printed sgn)."""
+    return _band(p.observer_sign, p.observer_sign_eps)
 
 
 @njit(inline=True)

@@ -1,0 +1,34 @@
+"""What a sign of the compensation declares.
+
+A sign is one module of this package that defines ``S``, a :class:`Sign`. Its laws are
+plain Python functions of floats, so that this package imports neither numba nor the
+simulation; fcomp.sim.blocks.observer compiles them into the kernels. A law may call only
+``abs``, ``min``, ``max`` and ``math``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+
+@dataclass(frozen=True)
+class Sign:
+    """The sign s(v_hat) that multiplies the estimate in the compensation
+    u = u_c + M a_hat s and in the rate of eq. (32), declared once, in its own module.
+
+    - ``value(v, eps) -> s`` [-], of v = v_hat [m/s] and eps = observer.sign_eps [m/s],
+      whether it reads eps or not;
+    - ``band(eps)`` [m/s], for a sign that takes only -1, 0 and +1: the half-width of its
+      dead band (0 while |v| <= band, sgn(v) outside; 0 for the printed sgn). rk4_events
+      makes such a sign a mode and locates where v_hat enters or leaves the band
+      (docs/model.md, "Event location"). ``None`` for a smooth sign, which rk4_events
+      integrates as it is, with no mode and no event.
+    """
+
+    name: str  # the config's observer.sign, and the module's name
+    code: int  # the kernel's integer code; never reused, never renumbered
+    uses: tuple[str, ...]  # observer.* parameters it reads
+    law: str  # what it computes
+    value: Callable
+    band: Callable | None
