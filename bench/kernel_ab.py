@@ -71,8 +71,8 @@ def main() -> None:
         med = {n: statistics.median(r[fr]["ns_per_step"] for r in rs) for n, rs in runs.items()}
         # each repetition's two processes ran one after the other: their ratio leaves out
         # the machine's slower drifts, which move both
-        pair = [a[fr]["ns_per_step"] / b[fr]["ns_per_step"]
-                for a, b in zip(runs["this"], runs["other"])]
+        pair = [this[fr]["ns_per_step"] / other[fr]["ns_per_step"]
+                for this, other in zip(runs["this"], runs["other"])]
         same = runs["this"][0][fr]["log"] == runs["other"][0][fr]["log"]
         print(f"| {fr} | {med['this']:.0f} | {med['other']:.0f} | "
               f"{med['this'] / med['other']:.3f} | {statistics.median(pair):.3f} "

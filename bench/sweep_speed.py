@@ -108,8 +108,9 @@ def response_formats(exp, reps: int = 30) -> dict[str, dict[str, float]]:
     """Time (median ms) and size (kB) of one Table 2 response file, as fcomp writes it and
     in the format it wrote before (zstd, with dictionaries and statistics), both written
     the same way (fcomp.sweep.store._small_write), so that the formats alone differ; and
-    the floor of any file of its floats, an uncompressed Arrow IPC file (no encoding: one
-    copy and one write, fcomp.sweep.store._write_bytes)."""
+    the floor of any file of its floats, an uncompressed Arrow IPC file (no encoding: the
+    columns copied once into the file's buffer, which is written as fcomp writes its files,
+    in one call)."""
     import numpy as np
     import pyarrow as pa
 
@@ -139,7 +140,8 @@ def response_formats(exp, reps: int = 30) -> dict[str, dict[str, float]]:
             sink = pa.BufferOutputStream()
             with ipc.new_file(sink, table.schema) as writer:
                 writer.write_table(table)
-            store._write_bytes(sink.getvalue().to_pybytes(), path)
+            # written as fcomp writes its files (atomically), the buffer itself: no copy
+            store._write_bytes(sink.getvalue(), path)
             return path
 
         for name, write in (("now", now), ("before", before), ("floor", floor)):
@@ -235,17 +237,24 @@ def markdown(d: dict) -> str:
         if "floor" in f:
             # shares of the kernel's time from per_run_parts' process; the floor scales the
             # response file by its time against the file as written, both timed here
-            left = 100 * (0.1 - (p["metrics"] + p["row"]) / p["kernel"])
+            left = 100 * (0.1 - (p["simulate_rest"] + p["metrics"] + p["row"]) / p["kernel"])
             share = 100 * p["response"] / p["kernel"]
             floor = share * f["floor"]["ms"] / f["now"]["ms"]
+            used = 10.0 - left
+            budget = (f"leaves a Table 2 run's response file {left:.1f} % of the kernel's "
+                      f"time after the rest of simulate(), the metrics and the row file"
+                      if left > 0 else
+                      f"is passed on a Table 2 run before its response file: the rest of "
+                      f"simulate(), the metrics and the row file take {used:.1f} % of the "
+                      f"kernel's time")
             L.append(f"- Issue 23's bound, a fixed cost within 10 % of the kernel's time, "
-                     f"leaves a Table 2 run's response file {left:.1f} % of it after the "
-                     f"metrics and the row file; the file as written takes {share:.1f} %. "
-                     f"The cheapest file of the response's floats, uncompressed Arrow IPC "
-                     f"(no encoding: one copy and one write, {f['floor']['kB']:.0f} kB), "
+                     f"{budget}; the response file as written takes {share:.1f} % (both "
+                     f"in the process of the breakdown above). The cheapest file of the response's floats, "
+                     f"uncompressed Arrow IPC ({f['floor']['kB']:.0f} kB: no encoding, the "
+                     f"columns copied once into the file's buffer and written in one call), "
                      f"takes {f['floor']['ms']:.2f} ms where the file as written takes "
-                     f"{f['now']['ms']:.2f} ms (both timed in one process), so at best "
-                     f"{floor:.1f} %: "
+                     f"{f['now']['ms']:.2f} ms, timed one after the other in one process; "
+                     f"in the breakdown's terms it would take {floor:.1f} %: "
                      + ("within the bound, at the floor's size." if floor <= left
                         else "the bound is out of reach on Table 2 while each run keeps its "
                         "response on disk (for fcomp show, and to measure a row again under "

@@ -418,33 +418,45 @@ def test_karnopp_stick_and_slip(v, u, expected):
 # The sign of the compensation (fcomp.model.sign)
 # --------------------------------------------------------------------------------------
 
+def _bits(x: float) -> int:
+    """The bits of the double x (so that 0.0 and -0.0 differ)."""
+    return int(np.float64(x).view(np.int64))
+
+
 @pytest.mark.parametrize("decl", SIGN_DECLARATIONS, ids=lambda s: s.name)
 def test_each_sign_compiles_to_its_law_and_tends_to_sgn(decl):
     """The compiled sign is the declared law to the bit. A sign that declares a dead band
     takes sgn(v) outside it and 0 inside it, the edges included (the mode rk4_events
-    makes of it, fcomp.sim.events); one that declares none is told smooth. Every sign
-    tends to sgn(v) as eps -> 0 (docs/model.md, "The sign at 0")."""
+    makes of it, fcomp.sim.events); one that declares none is told smooth. Every sign,
+    compiled, tends to sgn(v) as eps -> 0 (docs/model.md, "The sign at 0")."""
     eps = 1e-3
     p = pack(make_params({"observer.sign": decl.name, "observer.sign_eps": eps}))
     for v in (-1.0, -2 * eps, -eps, -0.5 * eps, -0.0, 0.0, 1e-300, 0.5 * eps, eps,
               1.0001 * eps, 3.0):
-        assert observer.compensation_sign(p, v) == decl.value(v, eps)
+        assert _bits(observer.compensation_sign(p, v)) == _bits(decl.value(v, eps))
         if decl.band is not None:
             inside = abs(v) <= decl.band(eps)
             assert decl.value(v, eps) == (0.0 if inside else math.copysign(1.0, v))
     assert observer.sign_is_smooth(p) == (decl.band is None)
     if decl.band is not None:
         assert observer.sign_band(p) == decl.band(eps) >= 0.0
-    for v in (-0.3, -1e-5, 0.02, 1.0):
-        assert decl.value(v, 1e-12) == pytest.approx(math.copysign(1.0, v), abs=1e-12)
+    for eps in (1e-6, 1e-9, 1e-12):
+        p = pack(make_params({"observer.sign": decl.name, "observer.sign_eps": eps}))
+        for v in (-0.3, -1e-4, 0.02, 1.0):
+            assert observer.compensation_sign(p, v) == pytest.approx(math.copysign(1.0, v),
+                                                                     abs=10 * eps)
 
 
 def test_a_sign_code_of_no_sign_gives_nan():
     """A sign code that no module of fcomp.model.sign declares does not fall through to
-    another sign's law: the sign is NaN, so its runs diverge."""
-    p = pack(make_params({}))._replace(observer_sign=len(SIGN_DECLARATIONS) + 7)
-    assert math.isnan(observer.compensation_sign(p, 0.3))
-
+    another sign's law: the sign and its band are NaN, so its runs diverge, and it has no
+    mode under rk4_events (however large the code: the mask's shift is guarded)."""
+    p = pack(make_params({}))
+    for code in (len(SIGN_DECLARATIONS) + 7, 64, 1000, -1):
+        q = p._replace(observer_sign=code)
+        assert math.isnan(observer.compensation_sign(q, 0.3))
+        assert math.isnan(observer.sign_band(q))
+        assert observer.sign_is_smooth(q)
 
 # --------------------------------------------------------------------------------------
 # Reference waveforms

@@ -119,3 +119,16 @@ def test_readme_layout_names_every_module():
         if not ok:
             missing.append(rel.as_posix())
     assert missing == []
+
+
+def test_an_installed_copy_holds_every_package():
+    """pyproject.toml lists the packages setuptools installs (a plain ``pip install .``,
+    not the editable install of make): every folder of fcomp/ with an __init__.py is
+    among them, or an installed fcomp fails at its first import of that package."""
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+                 ["packages"])
+    on_disk = {".".join(p.parent.relative_to(ROOT).parts)
+               for p in (ROOT / "fcomp").rglob("__init__.py") if "__pycache__" not in p.parts}
+    assert on_disk <= listed, sorted(on_disk - listed)

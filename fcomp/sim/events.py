@@ -119,7 +119,7 @@ def sign_follows_mass(p):
     or quantization on it): then s switches with d, or at the breakpoints d's switches
     make, and needs no event function of its own. Only for the printed sgn (of three
     values, with no dead band)."""
-    if sign_is_smooth(p) or sign_band(p) != 0.0:
+    if sign_is_smooth(p) or sign_band(p) > 0.0:
         return False
     return p.predictor_name == EXACT or (p.predictor_name == NONE_PREDICTOR
                                          and p.measurement_noise_v == 0.0

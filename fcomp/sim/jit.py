@@ -62,8 +62,8 @@ def _say(key: str, message: str) -> None:
 #: (simulate.py, params.py, ...), whose edits leave the compiled code as it is.
 KERNEL_SOURCES = ("sim/jit.py", "sim/loop.py", "sim/kernel.py", "sim/events.py",
                   "sim/packing.py", "sim/blocks/*.py", "model/registry.py", "model/variants.py",
-                  "model/friction/*.py", "model/observer_g/*.py", "model/reference/*.py",
-                  "model/predictor/*.py")
+                  "model/friction/*.py", "model/observer_g/*.py", "model/sign/*.py",
+                  "model/reference/*.py", "model/predictor/*.py")
 
 
 @functools.lru_cache(maxsize=None)

@@ -163,14 +163,14 @@ def can_stick(code: int) -> bool:
     """Whether a friction model is set-valued at v = 0, so that the mass can stick: the
     Coulomb-type models (``static`` in fcomp.model.friction). LuGre sticks through
     its bristle state instead (eq. 68)."""
-    return ((STATIC_FC | STATIC_FS) >> code) & 1 == 1
+    return (((STATIC_FC | STATIC_FS) >> code) & 1) == 1
 
 
 @njit(inline=True)
 def has_bristle(code: int) -> bool:
     """Whether a friction model carries the bristle state z_d (LuGre, eq. 68; Dahl): its
     declaration's ``bristle`` (fcomp.model.friction)."""
-    return (BRISTLE >> code) & 1 == 1
+    return ((BRISTLE >> code) & 1) == 1
 
 
 @njit(inline=True)

@@ -21,8 +21,8 @@ from fcomp.sim.jit import branch, njit
 
 #: The signs of three values, -1, 0 and +1 (those that declare a dead band: rk4_events
 #: makes them a mode), as the bits of one integer (a constant of the compiled code).
-STEPPED = sum(1 << s.code for s in SIGNS if s.band is not None)
 assert all(0 <= s.code < 63 for s in SIGNS), "a sign code beyond the mask's bits"
+STEPPED = sum(1 << s.code for s in SIGNS if s.band is not None)
 
 
 _G_ARGS = "v, k, alpha, mu"
@@ -85,8 +85,9 @@ def compensation_sign(p, v_hat: float) -> float:
 @njit(inline=True)
 def sign_is_smooth(p) -> bool:
     """Whether the run's sign is smooth (no dead band declared): rk4_events gives it no
-    mode and no event."""
-    return ((STEPPED >> p.observer_sign) & 1) == 0
+    mode and no event. So is a code of no sign, whose value is NaN."""
+    code = p.observer_sign
+    return not (0 <= code < 63 and ((STEPPED >> code) & 1) == 1)
 
 
 @njit(inline=True)

@@ -17,8 +17,8 @@ compiled_law(periodic_edge)
 
 #: The references read at the major step and held over its stages, as the bits of one
 #: integer (a constant of the compiled code), from their declarations.
-HELD = sum(1 << r.code for r in REFERENCES if r.held)
 assert all(0 <= r.code < 63 for r in REFERENCES), "a reference code beyond the mask's bits"
+HELD = sum(1 << r.code for r in REFERENCES if r.held)
 
 _SIGNAL, _EDGE = "t, amplitude, start, period, frequency", "t, start, period"
 
@@ -61,7 +61,7 @@ def reference_signal(p, t: float, t_major: float) -> float:
     as Simulink's Step block does in a fixed-step run, so a step at t_s acts exactly at
     t_s."""
     kind = p.reference_kind
-    held = (HELD >> kind) & 1 == 1
+    held = ((HELD >> kind) & 1) == 1
     return reference(kind, t_major if held else t, p.reference_amplitude, p.reference_start,
                      p.reference_period, p.reference_frequency)
 
