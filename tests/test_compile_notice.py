@@ -130,9 +130,11 @@ def test_a_change_to_a_block_the_kernel_calls_changes_its_cache_key(tmp_path):
 
 
 def test_the_digest_covers_every_module_the_kernels_compile_from():
-    """Each fcomp module that a kernel, a block or packing.py imports is in the digest
-    (fcomp.sim.jit.KERNEL_SOURCES), but for fcomp.model.params, which only packing's
-    Python side reads (the kernel's parameter types are its signature, which numba keys)."""
+    """Each fcomp module that a kernel, a block or packing.py imports, directly or through
+    others (fcomp.model.declared, say, which chooses the declarations the blocks compile),
+    is in the digest (fcomp.sim.jit.KERNEL_SOURCES), but for fcomp.model.params, which
+    only packing's Python side reads (the kernel's parameter types are its signature,
+    which numba keys), and what only it imports."""
     import grimp
 
     from fcomp.sim import jit
@@ -140,7 +142,13 @@ def test_the_digest_covers_every_module_the_kernels_compile_from():
     graph = grimp.build_graph("fcomp", include_external_packages=False)
     compiled = {"fcomp.sim.kernel", "fcomp.sim.events", "fcomp.sim.packing",
                 *(m for m in graph.modules if m.startswith("fcomp.sim.blocks."))}
-    imported = {n for m in compiled for n in graph.find_modules_directly_imported_by(m)}
+    imported: set[str] = set()
+    todo = [n for m in compiled for n in graph.find_modules_directly_imported_by(m)]
+    while todo:  # every module these import, through any chain that avoids params
+        m = todo.pop()
+        if m not in imported and m != "fcomp.model.params":
+            imported.add(m)
+            todo += graph.find_modules_directly_imported_by(m)
     # a package imported for what it gathers (fcomp.model.reference: the modules that
     # declare each reference and its laws) brings its modules' text into the kernels
     imported |= {m for m in graph.modules for n in imported - {"fcomp.model.params"}

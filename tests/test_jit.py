@@ -119,8 +119,9 @@ def test_a_saved_cache_entry_removes_the_files_no_index_will_name(tmp_path):
 def test_a_saved_cache_entry_drops_the_entries_of_kernel_sources_since_changed(tmp_path):
     """RepairingCache's keys end with the digest of the kernel sources: an entry saved
     after an edit of a block (the kernel's own file, and so numba's stamp, unchanged) drops
-    the entries of other digests from the index once their code is a day old (younger
-    ones load again after a switch of branches), and their code once unnamed."""
+    the entries of other digests from the index a day after their last use, written or
+    loaded (younger ones load again after a switch of branches), and their code once
+    unnamed."""
     import os
     import time
 
@@ -129,12 +130,16 @@ def test_a_saved_cache_entry_drops_the_entries_of_kernel_sources_since_changed(t
     f = KeyedDataFile(str(tmp_path), "kernel.simulate_kernel-127.py311", "stamp",
                       current=RepairingCache._of_these_sources)
     f.save(("sig", "a day before"), "old code")
+    f.save(("sig", "compiled a day before, loaded since"), "used code")
     old = time.time() - 2 * OTHER_SOURCES_AGE_S
     for path in tmp_path.iterdir():
         os.utime(path, (old, old))
+    assert f.load(("sig", "compiled a day before, loaded since")) == "used code"
     f.save(("sig", "this morning"), "other branch's code")
     f.save(("sig", sources_digest()), "new code")
     assert f.load(("sig", sources_digest())) == "new code"
     assert f.load(("sig", "this morning")) == "other branch's code"
-    assert set(f._load_index()) == {("sig", sources_digest()), ("sig", "this morning")}
-    assert len(list(tmp_path.glob("*.nbc"))) == 2
+    assert f.load(("sig", "compiled a day before, loaded since")) == "used code"
+    assert set(f._load_index()) == {("sig", sources_digest()), ("sig", "this morning"),
+                                    ("sig", "compiled a day before, loaded since")}
+    assert len(list(tmp_path.glob("*.nbc"))) == 3

@@ -63,7 +63,7 @@ def _say(key: str, message: str) -> None:
 KERNEL_SOURCES = ("sim/jit.py", "sim/loop.py", "sim/kernel.py", "sim/events.py",
                   "sim/packing.py", "sim/blocks/*.py", "model/registry.py", "model/variants.py",
                   "model/friction/*.py", "model/observer_g/*.py", "model/sign/*.py",
-                  "model/reference/*.py", "model/predictor/*.py")
+                  "model/reference/*.py", "model/predictor/*.py", "model/declared.py")
 
 
 @functools.lru_cache(maxsize=None)
@@ -85,8 +85,9 @@ def sources_digest(root: Path = Path(__file__).resolve().parents[1]) -> str:
 #: Seconds after which a cache file that no index names is removed (KeyedDataFile): far
 #: longer than a save takes, from its data to its index entry.
 ORPHAN_AGE_S = 600.0
-#: Seconds after which an index entry of other kernel sources is dropped (KeyedDataFile):
-#: a day's branch switches and bisections load their kernels again, as before.
+#: Seconds after its last use (written or loaded) at which an index entry of other kernel
+#: sources is dropped (KeyedDataFile): a day's branch switches and bisections load their
+#: kernels again, as before.
 OTHER_SOURCES_AGE_S = 86400.0
 
 
@@ -104,8 +105,9 @@ class KeyedDataFile(IndexDataCacheFile):
 
     When an entry is saved, the index drops the entries of keys that ``current`` says are
     of other sources (RepairingCache: kernel sources since changed, or a process still
-    running sources from before an edit) once their file is :data:`OTHER_SOURCES_AGE_S`
-    old, and the files no index entry names are removed (:meth:`_remove_orphans`):
+    running sources from before an edit) once their file was last written or loaded
+    :data:`OTHER_SOURCES_AGE_S` ago (a load touches it), and the files no index entry
+    names are removed (:meth:`_remove_orphans`):
     otherwise every edit of the kernels' sources would leave their compiled code behind,
     a key holding the sources' digest, so that no later key takes that file's name as a
     number would."""
@@ -129,8 +131,18 @@ class KeyedDataFile(IndexDataCacheFile):
         self._save_index(overloads)
         self._remove_orphans(set(overloads.values()))
 
+    def _load_data(self, name):
+        """numba's load of the data file ``name``, which then counts as used now (its
+        mtime; access times are not kept on every mount), so that an entry of other
+        sources is dropped a day after its last use rather than its compile."""
+        data = super()._load_data(name)
+        with contextlib.suppress(OSError):
+            os.utime(os.path.join(self._cache_path, name))
+        return data
+
     def _saved_after(self, name: str, instant: float) -> bool:
-        """Whether the data file ``name`` is there and was written after ``instant``."""
+        """Whether the data file ``name`` is there and was written (or loaded, which
+        touches it) after ``instant``."""
         try:
             return os.stat(os.path.join(self._cache_path, name)).st_mtime > instant
         except OSError:
@@ -140,8 +152,9 @@ class KeyedDataFile(IndexDataCacheFile):
         """Delete this function's files that no process will read: its data files that
         the index does not name (``named``), and its index and data files at another line
         of its source file, and numba's temporary files of a write cut short. numba keys
-        an index by the stamp of the source file (its time and size), so these hold the
-        code of a source since changed, or lost a race of two saves. A file younger than
+        an index by the stamp of the source file (its time and size, or in recent numba a
+        hash of its text), so these hold the code of a source since changed, or lost a
+        race of two saves. A file younger than
         :data:`ORPHAN_AGE_S` is left: it may be another process's save in progress, its
         data written before its index entry."""
         function, _, place = self._index_name.rpartition("-")  # "kernel.simulate_kernel",
