@@ -144,8 +144,8 @@ def _say_if_no_plain_run(specialise: bool | None, exp) -> None:
     from fcomp.sim.specialise import METHODS
 
     if specialise and not any(r.params.solver.method in METHODS for r in exp.runs):
-        typer.echo("fcomp: --specialise changes nothing here: no run uses rk4 or "
-                   "rk4_lugre_exp", err=True)
+        typer.echo("fcomp: --specialise changes nothing here: no run uses "
+                   + " or ".join(sorted(METHODS)), err=True)
 
 
 SPECIALISE_HELP = ("Run rk4 and rk4_lugre_exp on a kernel compiled for each run's model "

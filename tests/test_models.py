@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from fcomp.model.friction import MODELS as FRICTION_MODELS
+from fcomp.model.method import METHODS
 from fcomp.model.params import make_params
 from fcomp.model.registry import CHOICES, FRICTION, METHOD
 from fcomp.model.relevance import unused
@@ -128,3 +129,44 @@ def _converges(model: str, method: str) -> None:
     converged = errs[0] <= 1e-9 * float(np.max(np.abs(ref)))
     assert errs[1] <= 1e-4 and (converged or errs[0] / errs[1] >= 2 ** 2.5), (model, method,
                                                                             errs)
+
+
+# --------------------------------------------------------------------------------------
+# The step methods' declarations (fcomp.model.method) against what their kernels do
+# --------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("decl", METHODS, ids=lambda m: m.name)
+def test_a_method_locates_events_and_reads_the_interpolation_as_declared(decl):
+    """A method that declares ``locates_events`` reports the switching instants it located
+    (SimResult.n_events) and runs the same with either ``measurement.interp`` (its delay
+    history has its own rule between breakpoints), which the relevance rule then calls
+    unused; the others report none, and their delayed runs move with the interpolation
+    (the RK4 stages read the delay line between its samples)."""
+    base = {"friction.model": "coulomb", "measurement.delay": 0.05, "solver.horizon": 1.0,
+            "solver.method": decl.name, "solver.step": 1e-3 if decl.locates_events else 1e-4}
+    runs = {interp: simulate({**base, "measurement.interp": interp})
+            for interp in ("linear", "hermite")}
+    assert all(r.status == "ok" for r in runs.values())
+    assert (runs["linear"].n_events is not None) == decl.locates_events
+    same = np.array_equal(runs["linear"].data["x"], runs["hermite"].data["x"])
+    assert same == decl.locates_events
+    assert ("measurement.interp" in unused(make_params(base))) == decl.locates_events
+
+
+@pytest.mark.parametrize("decl", METHODS, ids=lambda m: m.name)
+def test_a_method_that_steps_the_bristles_exactly_takes_a_step_plain_rk4_cannot(decl):
+    """LuGre's bristle state (eq. 68) is stiff: sliding at v its rate is
+    lambda = sigma0 |v| / h(v) (eq. 70's h), and at a step of 1e-3 s h lambda lies far
+    beyond RK4's stability interval (|h lambda| <= 2.79) over a fifth of the run or more
+    (checked here on the exponential step's own log). Plain RK4 then blows up; a method
+    that declares ``exact_bristle`` advances z by its exponential solution
+    (fcomp.sim.blocks.friction.bristle_exact) and does not. (At 5e-4 s the run leaves
+    the interval too, but plain RK4 stays bounded there, only inaccurate.)"""
+    step = 1e-3
+    run = {"friction.model": "lugre", "solver.step": step, "solver.horizon": 5.0}
+    f = make_params(run).friction
+    v = simulate({**run, "solver.method": "rk4_lugre_exp"}).data["v"]
+    rate = f.sigma0 * np.abs(v) / (f.Fc + (f.Fs - f.Fc) * np.exp(-(v / f.v_s) ** 2))
+    assert np.mean(step * rate > 2.79) > 0.2
+    r = simulate({**run, "solver.method": decl.name})
+    assert (r.status == "ok") == decl.exact_bristle, r.status

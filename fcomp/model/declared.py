@@ -1,6 +1,6 @@
 """The declarations of a package of blocks: one module per named choice (a friction model,
 an observer function g, a sign of the compensation, a reference signal, a velocity
-predictor), each defining one declaration under a name its package sets."""
+predictor, a step method), each defining one declaration under a name its package sets."""
 
 from __future__ import annotations
 

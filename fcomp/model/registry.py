@@ -1,14 +1,15 @@
 """Name registries: the strings a config uses, mapped to the integer codes the kernel reads.
 
 The model choices of the paper (friction model, observer function g, sign of the
-compensation, velocity predictor, reference signal, controller form, step method, delay
+compensation, velocity predictor, reference signal, step method, controller form, delay
 interpolation) are declared in fcomp.model.friction, fcomp.model.observer_g,
-fcomp.model.sign, fcomp.model.reference, fcomp.model.predictor and fcomp.model.variants;
-here they are the name -> code tables
-that fcomp.model.params builds its ``Literal`` types from and the blocks take their codes
-from (tests/test_registry.py checks both). The kernel never sees a string; it branches on
-the codes. Adding a friction model, an observer function g, a sign, a reference signal or
-a predictor of the general structure is adding its module to its package (docs/model.md,
+fcomp.model.sign, fcomp.model.reference, fcomp.model.predictor, fcomp.model.method and
+fcomp.model.variants; here they are the name -> code tables that fcomp.model.params builds
+its ``Literal`` types from and the blocks take their codes from (tests/test_registry.py
+checks both). The kernel never sees a string; it branches on
+the codes. Adding a friction model, an observer function g, a sign, a reference signal, a
+predictor of the general structure or a step method an existing kernel runs is adding its
+module to its package (and for the method its branch in that kernel; docs/model.md,
 "Adding a friction model", "Adding another model choice"); adding another variant means
 declaring it in fcomp.model.variants, a branch in the block that implements it, and its
 parameters, if it has new ones, in fcomp.model.params.
@@ -25,8 +26,8 @@ from fcomp.model.variants import codes
 FRICTION = codes(FRICTION_MODELS)
 
 #: The other model choices, declared with what they read in fcomp.model.variants (which
-#: takes the functions g, the signs, the references and the predictors from their
-#: packages).
+#: takes the functions g, the signs, the references, the predictors and the methods from
+#: their packages).
 G_FUNCTION = codes(variants.G_FUNCTIONS)
 SIGN = codes(variants.SIGNS)
 PREDICTOR = codes(variants.PREDICTORS)

@@ -34,6 +34,7 @@ from typing import Any
 
 from fcomp.model import variants
 from fcomp.model.friction import MODELS as FRICTION_MODELS, resolve as resolve_friction
+from fcomp.model.method import BY_NAME as METHOD_BY_NAME
 from fcomp.model.params import SimParams, flatten
 from fcomp.model.variants import uses
 
@@ -86,7 +87,7 @@ def unused(p: SimParams) -> set[str]:
     m = p.measurement
     if m.noise_x == 0 and m.noise_v == 0:
         out.add("measurement.seed")
-    events = p.solver.method == "rk4_events"
+    events = METHOD_BY_NAME[p.solver.method].locates_events
     if (m.delay == 0 and p.assumed_delay == 0) or events:
         out.add("measurement.interp")
     if p.observer.a_max is None:

@@ -1,11 +1,12 @@
 """The other model choices of the paper, each declared once: its name and kernel code, the
 parameters of its own section it reads, and its law.
 
-These are the controller form, the step method and the delay interpolation, and (from
-fcomp.model.observer_g, fcomp.model.sign, fcomp.model.reference and fcomp.model.predictor,
-which declare each in a module of its own with its laws, as fcomp.model.friction declares
-the friction laws) the observer function g, the sign in the compensation, the reference
-signal and the velocity predictor. The registry's names and codes (fcomp.model.registry)
+These are the controller form and the delay interpolation, and (from
+fcomp.model.observer_g, fcomp.model.sign, fcomp.model.reference, fcomp.model.predictor and
+fcomp.model.method, which declare each in a module of its own, with its laws where it has
+laws of its own, as fcomp.model.friction declares the friction laws) the observer function
+g, the sign in the compensation, the reference signal, the velocity predictor and the step
+method. The registry's names and codes (fcomp.model.registry)
 and the rule of which parameters act on a run (fcomp.model.relevance) are derived from
 these declarations. The laws are compiled in fcomp/sim/blocks/.
 """
@@ -22,6 +23,12 @@ from fcomp.model.observer_g import G_FUNCTIONS
 #: module each (fcomp.model.sign): the printed sgn, and two well-posed variants for a v_hat
 #: near 0, whose sign no sensor resolves (docs/model.md, "The sign at 0").
 from fcomp.model.sign import SIGNS
+
+#: Step methods, one module each (fcomp.model.method), with the kernel that runs each:
+#: the paper's ode4 over the whole state; RK4 with the bristle state advanced by its exact
+#: exponential solution over the step (velocity held); or RK4 between switching instants
+#: that are located and stepped to (sticking as a mode; fcomp.sim.events).
+from fcomp.model.method import METHODS
 
 #: Reference signals r(t) entering the reference filter H_p(s), eq. (67), one module each,
 #: with their laws (fcomp.model.reference); each reads the amplitude besides its own
@@ -52,16 +59,6 @@ CONTROLLER_FORMS = (
     Variant("step", 0, (), "step tracking, eqs. (55)-(57), (61)-(63)"),
     Variant("ramp", 1, (), "ramp tracking, eqs. (58)-(60), (64)-(66)"),
     Variant("open_loop", 2, (), "no feedback: r(t) is the applied force [N]"),
-)
-
-#: Step methods: the paper's ode4 over the whole state; RK4 with the bristle state advanced
-#: by its exact exponential solution over the step (velocity held); or RK4 between
-#: switching instants that are located and stepped to (sticking as a mode, the bristle
-#: state as in rk4_lugre_exp; fcomp.sim.events).
-METHODS = (
-    Variant("rk4", 0, (), "classical RK4 over the whole state (Simulink's ode4)"),
-    Variant("rk4_lugre_exp", 1, (), "RK4, the bristle state by its exact exponential step"),
-    Variant("rk4_events", 2, (), "RK4 between located switching instants (fcomp.sim.events)"),
 )
 
 #: How the fixed-step methods' delay line returns a delayed value between stored samples.

@@ -63,7 +63,8 @@ def _say(key: str, message: str) -> None:
 KERNEL_SOURCES = ("sim/jit.py", "sim/loop.py", "sim/kernel.py", "sim/events.py",
                   "sim/packing.py", "sim/blocks/*.py", "model/registry.py", "model/variants.py",
                   "model/friction/*.py", "model/observer_g/*.py", "model/sign/*.py",
-                  "model/reference/*.py", "model/predictor/*.py", "model/declared.py")
+                  "model/reference/*.py", "model/predictor/*.py", "model/method/*.py",
+                  "model/declared.py")
 
 
 @functools.lru_cache(maxsize=None)

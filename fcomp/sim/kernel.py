@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from fcomp.model.registry import METHOD
+from fcomp.model.method import METHODS
 from fcomp.sim.blocks.delay import ring_slots, ring_value
 from fcomp.sim.blocks.friction import bristle_exact, coulomb_level, friction_force, has_bristle
 from fcomp.sim.blocks.observer import (compensation_estimate, compensation_sign, estimate,
@@ -38,7 +38,10 @@ from fcomp.sim.packing import (NDELAYED, V, VMV, W0, W1, W2, W3, WH, X, XM2, ZB,
 # columns of the delay-line buffer: the delayed signals (B_X, ... of fcomp.sim.loop), then
 # their time derivatives
 NBUF = NDELAYED
-EXP_BRISTLE = METHOD["rk4_lugre_exp"]
+#: The methods of this kernel that advance a bristle state by its exact exponential step
+#: (their declarations' exact_bristle, fcomp.model.method), as the bits of one integer.
+assert all(0 <= m.code < 63 for m in METHODS), "a method code beyond the mask's bits"
+EXP_BRISTLE = sum(1 << m.code for m in METHODS if m.exact_bristle and m.kernel == "rk4")
 
 
 @njit(inline=True)
@@ -136,7 +139,7 @@ def simulate_kernel(p, y0, log, stop):
     dhm = p.assumed_delay_steps
     h6 = h / 6.0
     size = p.ring_size
-    exp_bristle = p.solver_method == EXP_BRISTLE and has_bristle(p.friction_model)
+    exp_bristle = ((EXP_BRISTLE >> p.solver_method) & 1) == 1 and has_bristle(p.friction_model)
     # per slot: the DELAYED signals, then their derivatives; then a row of initial values
     buf = np.zeros((size + 1, 2 * NBUF))
     push(buf, size, y0)

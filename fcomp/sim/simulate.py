@@ -25,6 +25,7 @@ import numpy as np
 from fcomp.sim import kernel
 from fcomp.sim import specialise as specialisation
 from fcomp.sim.packing import LOG_COLUMNS, NLOG, NSTATE, initial_state, log_rows, pack
+from fcomp.model.method import BY_NAME as METHOD_BY_NAME, METHODS
 from fcomp.model.params import SimParams, make_params
 from fcomp.model.registry import STATUS, STATUS_NAMES
 
@@ -140,8 +141,9 @@ def stoppable(stop: np.ndarray, wanted: bool = True):
 
 
 def kernel_entry(p: SimParams):
-    """The kernel entry point of ``p``'s solver method."""
-    if p.solver.method == "rk4_events":
+    """The kernel entry point of ``p``'s solver method (its declaration's ``kernel``,
+    fcomp.model.method)."""
+    if METHOD_BY_NAME[p.solver.method].kernel == "rk4_events":
         from fcomp.sim.events import simulate_events_kernel  # compiled on first use only
 
         return simulate_events_kernel
@@ -150,8 +152,9 @@ def kernel_entry(p: SimParams):
 
 #: Seconds a kernel takes to compile, as make's install step measured them on the 2-core
 #: machine of docs/performance.md (python -m fcomp.sim.warm, an empty cache: "rk4_events
-#: 53 s, rk4 21 s", rounded up; the methods rk4 and rk4_lugre_exp share one kernel).
-COMPILE_ESTIMATE_S = {"rk4": 25.0, "rk4_lugre_exp": 25.0, "rk4_events": 55.0}
+#: 53 s, rk4 21 s", rounded up), and so each method, by the kernel that runs it.
+KERNEL_COMPILE_S = {"rk4": 25.0, "rk4_events": 55.0}
+COMPILE_ESTIMATE_S = {m.name: KERNEL_COMPILE_S[m.kernel] for m in METHODS}
 
 
 #: Seconds the plain kernel takes to compile for one combination of model choices

@@ -19,6 +19,8 @@ from __future__ import annotations
 import os
 import warnings
 
+from fcomp.model.method import METHODS as DECLARED_METHODS
+
 #: The members of the kernel's parameter tuple that choose a model, each an integer code or
 #: a switch: the constants of a specialised kernel. The other integers (n_steps, log_every,
 #: ring_size, measurement_seed) are numbers of a run, not choices: as constants they would
@@ -28,8 +30,9 @@ MODEL_CHOICES = ("friction_model", "controller_form", "reference_kind", "referen
                  "observer_g", "observer_compensation", "observer_sign", "projection",
                  "comp_clip", "predictor_name", "predictor_order", "measurement_interp",
                  "solver_method")
-#: The methods whose kernel is specialised (fcomp.sim.kernel: rk4 and rk4_lugre_exp).
-METHODS = frozenset({"rk4", "rk4_lugre_exp"})
+#: The methods whose kernel is specialised: those the rk4 kernel runs (fcomp.sim.kernel;
+#: rk4 and rk4_lugre_exp), from their declarations (fcomp.model.method).
+METHODS = frozenset(m.name for m in DECLARED_METHODS if m.kernel == "rk4")
 #: The environment variable that makes ``specialise`` the default of fcomp.simulate, of
 #: fcomp.sweep.runner.sweep and of the CLI's --specialise: "1" on, anything else off.
 ENV = "FCOMP_SPECIALISE"

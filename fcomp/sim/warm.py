@@ -14,8 +14,12 @@ import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 
-#: One method per kernel: rk4_lugre_exp shares rk4's kernel (the method is a runtime code).
-KERNEL_METHODS = ("rk4_events", "rk4")
+from fcomp.model.method import KERNELS
+
+#: One method per kernel, the method each kernel is named after (fcomp.model.method;
+#: rk4_lugre_exp shares rk4's kernel, the method a runtime code), the longest to compile
+#: first.
+KERNEL_METHODS = KERNELS
 #: The run that compiles or loads a kernel (warm_up): short, any method.
 WARM_RUN = {"solver.horizon": 0.01, "solver.step": 1e-3, "solver.log_interval": 1e-3,
             "measurement.delay": 0.0}

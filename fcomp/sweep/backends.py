@@ -17,6 +17,7 @@ import warnings
 from fcomp.experiment.config import Run
 from fcomp.errors import ParameterError
 from fcomp.model.friction import resolve as resolve_friction
+from fcomp.model.method import BY_NAME as METHOD_BY_NAME
 from fcomp.model.registry import BACKENDS
 from fcomp.sweep.workers import init_worker
 
@@ -45,10 +46,11 @@ def expected_cost(run: Run) -> float:
     """Seconds one run is expected to take in one process (the kernel's steps and the
     per-run overhead); used to choose the backend, never to stop a run."""
     s = run.params.solver
-    if s.method == "rk4_events":
+    method = METHOD_BY_NAME[s.method]
+    if method.locates_events:
         per_step = STEP_S["events"]
     elif resolve_friction(run.params.friction.model).bristle:  # a bristle state, as LuGre's
-        per_step = STEP_S["lugre_exp" if s.method == "rk4_lugre_exp" else "lugre"]
+        per_step = STEP_S["lugre_exp" if method.exact_bristle else "lugre"]
     else:
         per_step = STEP_S["other"]
     return s.horizon / s.step * per_step + RUN_OVERHEAD_S
