@@ -150,7 +150,15 @@ def test_a_method_locates_events_and_reads_the_interpolation_as_declared(decl):
     assert (runs["linear"].n_events is not None) == decl.locates_events
     same = np.array_equal(runs["linear"].data["x"], runs["hermite"].data["x"])
     assert same == decl.locates_events
+    # the relevance rule reads the declaration: this checks the rule, the runs above the
+    # declaration
     assert ("measurement.interp" in unused(make_params(base))) == decl.locates_events
+
+
+#: Whether each method advances the bristle state by its exponential solution, as its
+#: module's docstring describes it: written here, since the rk4 kernel takes its own choice
+#: from the declaration, which a test of the declaration cannot then read.
+STEPS_BRISTLES_EXACTLY = {"rk4": False, "rk4_lugre_exp": True, "rk4_events": True}
 
 
 @pytest.mark.parametrize("decl", METHODS, ids=lambda m: m.name)
@@ -165,8 +173,11 @@ def test_a_method_that_steps_the_bristles_exactly_takes_a_step_plain_rk4_cannot(
     step = 1e-3
     run = {"friction.model": "lugre", "solver.step": step, "solver.horizon": 5.0}
     f = make_params(run).friction
-    v = simulate({**run, "solver.method": "rk4_lugre_exp"}).data["v"]
+    exact = simulate({**run, "solver.method": "rk4_lugre_exp"})
+    assert exact.status == "ok"
+    v = exact.data["v"]
     rate = f.sigma0 * np.abs(v) / (f.Fc + (f.Fs - f.Fc) * np.exp(-(v / f.v_s) ** 2))
     assert np.mean(step * rate > 2.79) > 0.2
     r = simulate({**run, "solver.method": decl.name})
+    assert decl.exact_bristle == STEPS_BRISTLES_EXACTLY[decl.name]
     assert (r.status == "ok") == decl.exact_bristle, r.status

@@ -11,7 +11,9 @@ motion of the mass or the control force (x, v, u of Figure 1):
   in fcomp/model/friction/; ``lugre``, say, reads Fc, Fs, Fv, v_s, sigma0 and sigma1, eqs.
   68-70, and ``none`` reads nothing), and with any of them Fc's drift (fc_ramp, fc_step,
   and fc_step_time when fc_step is not 0); ``rest_velocity`` (the stiction reading) only
-  under ``rk4_events`` with a model that can stick (its declaration's ``static``);
+  under a method that locates events (``rk4_events``; its declaration's
+  ``locates_events``, fcomp/model/method/) with a model that can stick (its declaration's
+  ``static``);
 - observer and predictor: only with ``observer.compensation`` on (without it the estimate
   never reaches u); then ``observer.alpha`` only with g = lncosh, ``observer.mu`` only with
   g = power, ``observer.sign_eps`` only with a sign other than sgn, ``predictor.N`` only
@@ -20,7 +22,8 @@ motion of the mass or the control force (x, v, u of Figure 1):
 - reference: ``period`` for square and triangle waves, ``frequency`` for the sine,
   ``start`` for the step and the ramp, ``w_pc`` when the reference filter is on;
 - measurement: ``seed`` only with noise, ``interp`` only with a delay (true or assumed)
-  and a fixed-step method (``rk4_events`` reads its delay line by its own interpolation);
+  and a fixed-step method (a method that locates events, ``rk4_events``, reads its delay
+  line by its own interpolation);
 - ``observer.bound_on`` only with a bound (``observer.a_max``).
 
 Without compensation the observer still runs as a monitor: the logged a_hat, e, v_hat and

@@ -69,7 +69,7 @@ DELAY_INTERPS = (
 
 
 def codes(variants) -> dict[str, int]:
-    """name -> code of ``variants`` (Variant or FrictionModel declarations), after checking
+    """name -> code of ``variants`` (declarations with a name and a code), after checking
     that the codes are distinct."""
     out = {v.name: v.code for v in variants}
     assert len(set(out.values())) == len(variants), f"two of {list(out)} share a code"

@@ -19,10 +19,12 @@ from fcomp.model.method._spec import Method
 METHODS: tuple[Method, ...] = declared(__name__, __path__, "METHOD")
 #: name -> method.
 BY_NAME = {m.name: m for m in METHODS}
-#: The compiled kernels, each named after the method it was written for, the longest to
-#: compile first (fcomp.sim.warm compiles them side by side).
-KERNELS = tuple(sorted({m.kernel for m in METHODS}, key=lambda k: not BY_NAME[k].locates_events))
-assert all(k in BY_NAME and BY_NAME[k].kernel == k for k in KERNELS), \
+assert all(m.kernel in BY_NAME and BY_NAME[m.kernel].kernel == m.kernel for m in METHODS), \
     "a kernel is named after a method it runs"
+#: The compiled kernels, each named after the method it was written for: the one that
+#: locates events (the longest to compile) first, as fcomp.sim.warm starts them side by
+#: side, then by name.
+KERNELS = tuple(sorted({m.kernel for m in METHODS},
+                       key=lambda k: (not BY_NAME[k].locates_events, k)))
 
 __all__ = ["Method", "METHODS", "BY_NAME", "KERNELS"]
