@@ -306,10 +306,27 @@ def compiled_law(fn):
     return fn
 
 
+def code_mask(codes) -> int:
+    """``codes`` (model choices' kernel codes, 0-62) as the bits of one integer, a constant
+    of the compiled code that :func:`in_mask` tests a code against."""
+    codes = list(codes)
+    assert all(0 <= c < 63 for c in codes), f"a code beyond a mask's bits: {codes}"
+    return sum(1 << c for c in codes)
+
+
+@njit(inline=True)
+def in_mask(mask: int, code: int) -> bool:
+    """Whether ``code`` (0-62, a code of a run) is among the bits of ``mask``
+    (:func:`code_mask`)."""
+    return ((mask >> code) & 1) == 1
+
+
 def branch(name: str, args: str, cases: dict[int, tuple[object, str]], otherwise):
     """A compiled ``name(code, <args>)`` that returns ``law(<its arguments>)`` of the case
-    ``code: (law, "its arguments")`` it is given, and ``otherwise(code, <args>)`` for any
-    other code: the ``if code == ...`` chain one would write by hand, one test per
+    ``code: (law, "its arguments")`` it is given, and for any other code
+    ``otherwise(code, <args>)``, or ``otherwise`` itself if it is a number (NaN, say, so
+    that a code of no declaration makes its run diverge): the ``if code == ...`` chain one
+    would write by hand, one test per
     declaration (a friction model, fcomp.sim.blocks.friction; an observer function g,
     fcomp.sim.blocks.observer), written out here (its text is the function's ``source``)
     and inlined where it is called, each law inlined into its branch. A chain of nested
@@ -320,7 +337,8 @@ def branch(name: str, args: str, cases: dict[int, tuple[object, str]], otherwise
     for code, (law, law_args) in sorted(cases.items()):
         namespace[f"law_{code}"] = njit(law, inline=True, cache=False)
         lines += [f"    if code == {code}:", f"        return law_{code}({law_args})"]
-    lines.append(f"    return otherwise(code, {args})")
+    lines.append(f"    return otherwise(code, {args})" if callable(otherwise)
+                 else "    return otherwise")
     source = "\n".join(lines) + "\n"
     exec(compile(source, f"<fcomp.sim.jit.branch {name}>", "exec"), namespace)
     dispatch = njit(namespace[name], inline=True, cache=False)

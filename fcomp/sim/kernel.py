@@ -29,7 +29,7 @@ from fcomp.sim.blocks.friction import bristle_exact, coulomb_level, friction_for
 from fcomp.sim.blocks.observer import (compensation_estimate, compensation_sign, estimate,
                                        observer_rate, projected_z)
 from fcomp.sim.blocks.predictor import predict_velocity
-from fcomp.sim.jit import njit
+from fcomp.sim.jit import code_mask, in_mask, njit
 from fcomp.sim.loop import (B_V, B_VMV, B_X, B_XM2, DIVERGED, INTERRUPTED, OK, STOP_MASK,
                             controller, diverged, log_row, observed, rk4_update, stage,
                             state_of, with_bristle, with_observer)
@@ -40,8 +40,7 @@ from fcomp.sim.packing import (NDELAYED, V, VMV, W0, W1, W2, W3, WH, X, XM2, ZB,
 NBUF = NDELAYED
 #: The methods of this kernel that advance a bristle state by its exact exponential step
 #: (their declarations' exact_bristle, fcomp.model.method), as the bits of one integer.
-assert all(0 <= m.code < 63 for m in METHODS), "a method code beyond the mask's bits"
-EXP_BRISTLE = sum(1 << m.code for m in METHODS if m.exact_bristle and m.kernel == "rk4")
+EXP_BRISTLE = code_mask(m.code for m in METHODS if m.exact_bristle and m.kernel == "rk4")
 
 
 @njit(inline=True)
@@ -139,7 +138,7 @@ def simulate_kernel(p, y0, log, stop):
     dhm = p.assumed_delay_steps
     h6 = h / 6.0
     size = p.ring_size
-    exp_bristle = ((EXP_BRISTLE >> p.solver_method) & 1) == 1 and has_bristle(p.friction_model)
+    exp_bristle = in_mask(EXP_BRISTLE, p.solver_method) and has_bristle(p.friction_model)
     # per slot: the DELAYED signals, then their derivatives; then a row of initial values
     buf = np.zeros((size + 1, 2 * NBUF))
     push(buf, size, y0)

@@ -16,10 +16,6 @@ from concurrent.futures import ProcessPoolExecutor
 
 from fcomp.model.method import KERNELS
 
-#: One method per kernel, the method each kernel is named after (fcomp.model.method;
-#: rk4_lugre_exp shares rk4's kernel, the method a runtime code), the longest to compile
-#: first.
-KERNEL_METHODS = KERNELS
 #: The run that compiles or loads a kernel (warm_up): short, any method.
 WARM_RUN = {"solver.horizon": 0.01, "solver.step": 1e-3, "solver.log_interval": 1e-3,
             "measurement.delay": 0.0}
@@ -118,7 +114,7 @@ def _warm(method: str) -> float:
 def main() -> None:
     """Compile the kernels numba's cache does not hold, in parallel, saying so only when
     one compiles; load the others (a fraction of a second)."""
-    todo = [m for m in KERNEL_METHODS if not cached(m)]
+    todo = [m for m in KERNELS if not cached(m)]  # each named after a method it runs
     if not todo:
         print("fcomp: kernels already compiled for this machine (numba's cache)", flush=True)
         return

@@ -22,7 +22,7 @@ import sys
 import types
 
 from fcomp.model.friction import MODELS, OUTSIDE_CODES, sgn
-from fcomp.sim.jit import branch, call_law, compiled_law, njit
+from fcomp.sim.jit import branch, call_law, code_mask, compiled_law, in_mask, njit
 
 
 def compile_module(name: str) -> None:
@@ -38,17 +38,12 @@ for _model in MODELS:
     compile_module(_model.force.__module__)
 
 
-def _mask(codes) -> int:
-    """``codes`` as the bits of one integer, a constant of the compiled code."""
-    return sum(1 << code for code in codes)
-
-
 #: The models that can stick, by the level the contact holds at rest, and the models with a
 #: bristle state, from their declarations (fcomp.model.friction), the codes of models from
 #: outside the package that do so included.
-STATIC_FC = _mask([m.code for m in MODELS if m.static == "Fc"] + [OUTSIDE_CODES["Fc"]])
-STATIC_FS = _mask([m.code for m in MODELS if m.static == "Fs"] + [OUTSIDE_CODES["Fs"]])
-BRISTLE = _mask([m.code for m in MODELS if m.bristle] + [OUTSIDE_CODES["bristle"]])
+STATIC_FC = code_mask([m.code for m in MODELS if m.static == "Fc"] + [OUTSIDE_CODES["Fc"]])
+STATIC_FS = code_mask([m.code for m in MODELS if m.static == "Fs"] + [OUTSIDE_CODES["Fs"]])
+BRISTLE = code_mask([m.code for m in MODELS if m.bristle] + [OUTSIDE_CODES["bristle"]])
 OUTSIDE_FIRST, OUTSIDE_LAST = min(OUTSIDE_CODES.values()), max(OUTSIDE_CODES.values())
 
 #: The laws of a model from outside the package, compiled as one C callback by
@@ -70,7 +65,7 @@ def _outside_force(code, p, Fc, v, u, z):
     code of no model at all, so that its run diverges at once."""
     if OUTSIDE_FIRST <= code <= OUTSIDE_LAST:
         law = p.friction_outside_law
-        dz = call_law(law, WHAT_DZ, Fc, 0.0, v, u, z, p) if (BRISTLE >> code) & 1 else 0.0
+        dz = call_law(law, WHAT_DZ, Fc, 0.0, v, u, z, p) if in_mask(BRISTLE, code) else 0.0
         return call_law(law, WHAT_F, Fc, 0.0, v, u, z, p), dz
     return math.nan, 0.0
 
@@ -163,14 +158,14 @@ def can_stick(code: int) -> bool:
     """Whether a friction model is set-valued at v = 0, so that the mass can stick: the
     Coulomb-type models (``static`` in fcomp.model.friction). LuGre sticks through
     its bristle state instead (eq. 68)."""
-    return (((STATIC_FC | STATIC_FS) >> code) & 1) == 1
+    return in_mask(STATIC_FC | STATIC_FS, code)
 
 
 @njit(inline=True)
 def has_bristle(code: int) -> bool:
     """Whether a friction model carries the bristle state z_d (LuGre, eq. 68; Dahl): its
     declaration's ``bristle`` (fcomp.model.friction)."""
-    return ((BRISTLE >> code) & 1) == 1
+    return in_mask(BRISTLE, code)
 
 
 @njit(inline=True)
@@ -179,9 +174,9 @@ def static_level(p, Fc: float) -> float:
     (Fc sgn(v) with sgn(0) anywhere in [-1, 1]; the viscous part is 0 at rest), the
     break-away level Fs for stick_slip (Karnopp); 0 for the models that cannot stick."""
     code = p.friction_model
-    if (STATIC_FS >> code) & 1:
+    if in_mask(STATIC_FS, code):
         return p.friction_Fs
-    if (STATIC_FC >> code) & 1:
+    if in_mask(STATIC_FC, code):
         return Fc
     return 0.0
 

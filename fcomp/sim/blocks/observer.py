@@ -17,27 +17,23 @@ import math
 
 from fcomp.model.observer_g import G_FUNCTIONS
 from fcomp.model.sign import SIGNS
-from fcomp.sim.jit import branch, njit
+from fcomp.sim.jit import branch, code_mask, in_mask, njit
 
 #: The signs of three values, -1, 0 and +1 (those that declare a dead band: rk4_events
 #: makes them a mode), as the bits of one integer (a constant of the compiled code).
-assert all(0 <= s.code < 63 for s in SIGNS), "a sign code beyond the mask's bits"
-STEPPED = sum(1 << s.code for s in SIGNS if s.band is not None)
+STEPPED = code_mask(s.code for s in SIGNS if s.band is not None)
 
 
 _G_ARGS = "v, k, alpha, mu"
 
 
-@njit(inline=True)
-def _no_g(code, v, k, alpha, mu):
-    """NaN for a code of no observer function: its run diverges at once."""
-    return math.nan
-
-
 #: g(v) and g'(v) of the function ``code`` (fcomp.model.observer_g): its ``value`` and
-#: ``slope``, dispatched on its code (fcomp.sim.jit.branch)
-_value = branch("g_value", _G_ARGS, {g.code: (g.value, _G_ARGS) for g in G_FUNCTIONS}, _no_g)
-_slope = branch("g_slope", _G_ARGS, {g.code: (g.slope, _G_ARGS) for g in G_FUNCTIONS}, _no_g)
+#: ``slope``, dispatched on its code (fcomp.sim.jit.branch); NaN for a code of no function,
+#: so that its run diverges at once
+_value = branch("g_value", _G_ARGS, {g.code: (g.value, _G_ARGS) for g in G_FUNCTIONS},
+                math.nan)
+_slope = branch("g_slope", _G_ARGS, {g.code: (g.slope, _G_ARGS) for g in G_FUNCTIONS},
+                math.nan)
 
 
 @njit
@@ -54,23 +50,11 @@ def g_prime(code: int, v: float, k: float, alpha: float, mu: float) -> float:
     return _slope(code, v, k, alpha, mu)
 
 
-@njit(inline=True)
-def _no_sign(code, v, eps):
-    """NaN for a code of no sign: its run diverges at once."""
-    return math.nan
-
-
-@njit(inline=True)
-def _no_band(code, eps):
-    """NaN: no dead band for a code of no sign."""
-    return math.nan
-
-
 #: s(v_hat) of the sign ``code`` (fcomp.model.sign), and the dead band of a sign of three
-#: values, dispatched on its code (fcomp.sim.jit.branch)
-_sign = branch("sign_value", "v, eps", {s.code: (s.value, "v, eps") for s in SIGNS}, _no_sign)
+#: values, dispatched on its code (fcomp.sim.jit.branch); NaN for a code of no sign
+_sign = branch("sign_value", "v, eps", {s.code: (s.value, "v, eps") for s in SIGNS}, math.nan)
 _band = branch("sign_band", "eps", {s.code: (s.band, "eps") for s in SIGNS
-                                    if s.band is not None}, _no_band)
+                                    if s.band is not None}, math.nan)
 
 
 @njit(inline=True)
@@ -87,7 +71,7 @@ def sign_is_smooth(p) -> bool:
     """Whether the run's sign is smooth (no dead band declared): rk4_events gives it no
     mode and no event. So is a code of no sign, whose value is NaN."""
     code = p.observer_sign
-    return not (0 <= code < 63 and ((STEPPED >> code) & 1) == 1)
+    return not (0 <= code < 63 and in_mask(STEPPED, code))
 
 
 @njit(inline=True)

@@ -11,32 +11,22 @@ from __future__ import annotations
 import math
 
 from fcomp.model.reference import REFERENCES, periodic_edge
-from fcomp.sim.jit import branch, compiled_law, njit
+from fcomp.sim.jit import branch, code_mask, compiled_law, in_mask, njit
 
 compiled_law(periodic_edge)
 
 #: The references read at the major step and held over its stages, as the bits of one
 #: integer (a constant of the compiled code), from their declarations.
-assert all(0 <= r.code < 63 for r in REFERENCES), "a reference code beyond the mask's bits"
-HELD = sum(1 << r.code for r in REFERENCES if r.held)
+HELD = code_mask(r.code for r in REFERENCES if r.held)
 
 _SIGNAL, _EDGE = "t, amplitude, start, period, frequency", "t, start, period"
 
 
-@njit(inline=True)
-def _no_signal(code, t, amplitude, start, period, frequency):
-    """NaN for a code of no reference: its run diverges at once."""
-    return math.nan
-
-
-@njit(inline=True)
-def _no_edge(code, t, start, period):
-    return math.inf
-
-
+#: r(t) and the next edge of the reference ``code``; for a code of no reference, NaN (its
+#: run diverges at once) and no edge
 _signal = branch("signal", _SIGNAL, {r.code: (r.signal, _SIGNAL) for r in REFERENCES},
-                 _no_signal)
-_edge = branch("edge", _EDGE, {r.code: (r.edge, _EDGE) for r in REFERENCES}, _no_edge)
+                 math.nan)
+_edge = branch("edge", _EDGE, {r.code: (r.edge, _EDGE) for r in REFERENCES}, math.inf)
 
 
 @njit
@@ -61,7 +51,7 @@ def reference_signal(p, t: float, t_major: float) -> float:
     as Simulink's Step block does in a fixed-step run, so a step at t_s acts exactly at
     t_s."""
     kind = p.reference_kind
-    held = ((HELD >> kind) & 1) == 1
+    held = in_mask(HELD, kind)
     return reference(kind, t_major if held else t, p.reference_amplitude, p.reference_start,
                      p.reference_period, p.reference_frequency)
 
