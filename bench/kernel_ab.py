@@ -1,6 +1,6 @@
 """Kernel speed of this checkout against another one (before/after a change), side by side.
 
-    python bench/kernel_ab.py --other PATH [--reps 7] [--horizon 10]
+    python bench/kernel_ab.py --other PATH [--reps 7] [--horizon 10] [--same-process]
 
 PATH is another checkout of fcomp (for example ``git worktree add /tmp/before HEAD~3``).
 Each repetition runs one fresh process per checkout, alternating A B A B, and each process
@@ -9,29 +9,48 @@ waiting for a core on a shared machine) for a Coulomb and a LuGre run at h = 1e-
 plain RK4 and a Coulomb run at h = 1e-4 under rk4_events. Medians per step are printed as a
 markdown table, with the median and range of the repetitions' own ratios; the logs
 of the two checkouts are compared too (bit-identical or not).
+
+``--same-process`` times both checkouts in one process instead: the other checkout's
+package is copied, once, to a temporary folder as the package ``fcomp_other`` (its module
+paths renamed in its text; its kernels compile there once, into that copy's numba cache),
+and each repetition calls both ``simulate()``, in turns (A B, then B A), in thread CPU
+time. A fresh process per run puts the machine's state of that second into each ratio;
+two runs a fraction of a second apart share it, and the ratio's spread narrows several
+times over (a range of 0.7-1.5 across processes, 0.98-1.06 in one). The table then also
+gives a 95 % interval of the median ratio (bootstrap over the repetitions).
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
+import importlib
 import json
 import os
+import re
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
+import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
+
+#: The runs timed, by name.
+CASES = {"coulomb": {"friction.model": "coulomb", "solver.step": 1e-5},
+         "lugre": {"friction.model": "lugre", "solver.step": 1e-5},
+         "coulomb rk4_events": {"friction.model": "coulomb", "solver.method": "rk4_events",
+                                "solver.step": 1e-4}}
 
 CHILD = r"""
 import hashlib, json, sys, time
 from fcomp import simulate
 out = {}
-CASES = {"coulomb": {"friction.model": "coulomb", "solver.step": 1e-5},
-         "lugre": {"friction.model": "lugre", "solver.step": 1e-5},
-         "coulomb rk4_events": {"friction.model": "coulomb", "solver.method": "rk4_events",
-                                "solver.step": 1e-4}}
-for fr, case in CASES.items():
+for fr, case in json.loads(sys.argv[2]).items():
     p = {**case, "solver.horizon": float(sys.argv[1])}
     simulate({**p, "solver.horizon": 0.01})  # load the cached kernel
     c0 = time.process_time()
@@ -46,9 +65,83 @@ print(json.dumps(out))
 
 def child(path: Path, horizon: float) -> dict:
     env = {**os.environ, "PYTHONPATH": str(path)}
-    res = subprocess.run([sys.executable, "-c", CHILD, str(horizon)], env=env, cwd=path,
+    res = subprocess.run([sys.executable, "-c", CHILD, str(horizon), json.dumps(CASES)], env=env, cwd=path,
                          capture_output=True, text=True, check=True)
     return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+#: The other checkout's package, as imported beside this one.
+OTHER = "fcomp_other"
+
+
+def _renamed(text: str) -> str:
+    """A module's text with the package's module paths (``fcomp.sim``, ``from fcomp
+    import``, ``import fcomp``) renamed to :data:`OTHER`; names such as "fcomp" in a
+    string (a version lookup, a metadata key) stay."""
+    text = re.sub(r"\bfcomp\.(?=[A-Za-z_])", OTHER + ".", text)
+    return re.sub(r"(?m)^(\s*)(from|import) fcomp\b", rf"\1\2 {OTHER}", text)
+
+
+def other_package(path: Path) -> Path:
+    """The folder that holds the checkout ``path``'s package copied as :data:`OTHER`, made
+    once per text of that package (its numba cache then lives in the copy)."""
+    src = path / "fcomp"
+    files = sorted(f for f in src.rglob("*") if f.is_file() and "__pycache__" not in f.parts)
+    digest = hashlib.sha256(b"".join(f.read_bytes() for f in files)).hexdigest()[:16]
+    root = Path(tempfile.gettempdir()) / f"fcomp-kernel-ab-{digest}"
+    if not (root / OTHER).is_dir():
+        partial = root / "partial"
+        shutil.rmtree(partial, ignore_errors=True)
+        shutil.copytree(src, partial, ignore=shutil.ignore_patterns("__pycache__"))
+        for f in partial.rglob("*.py"):
+            f.write_text(_renamed(f.read_text()))
+        partial.rename(root / OTHER)
+    return root
+
+
+def _timed(fcomp, case: dict, horizon: float) -> tuple[float, str]:
+    """(thread CPU ns per step, digest of the log) of one run of ``fcomp.simulate``."""
+    p = {**case, "solver.horizon": horizon}
+    c0 = time.thread_time()
+    r = fcomp.simulate(p)
+    cpu = time.thread_time() - c0
+    digest = hashlib.sha256(b"".join(r.data[c].tobytes() for c in r.data)).hexdigest()
+    return cpu / round(horizon / case["solver.step"]) * 1e9, digest
+
+
+def median_interval(ratios: list[float], level: float = 0.95) -> tuple[float, float]:
+    """The bootstrap interval (percentiles, 10,000 resamples, a fixed seed) of the median
+    of ``ratios``."""
+    rng = np.random.default_rng(0)
+    draws = rng.choice(np.asarray(ratios), size=(10_000, len(ratios)), replace=True)
+    medians = np.median(draws, axis=1)
+    tail = (1.0 - level) / 2.0
+    return float(np.quantile(medians, tail)), float(np.quantile(medians, 1.0 - tail))
+
+
+def same_process(other: Path, reps: int, horizon: float) -> None:
+    """Both checkouts timed in this process, in turns (the module docstring)."""
+    sys.path[:0] = [str(ROOT), str(other_package(other))]
+    this, that = importlib.import_module("fcomp"), importlib.import_module(OTHER)
+    print(f"this: {Path(this.__file__).parent}, other: {other} (as {OTHER})", file=sys.stderr)
+    print("| run | this ns/step | other ns/step | this / other, per repetition: median "
+          "(95 % interval; range) | logs bit-identical |")
+    print("|---|---|---|---|---|")
+    for name, case in CASES.items():
+        for side in (this, that):  # load (or compile) the kernels before timing
+            _timed(side, case, 0.01)
+        times = {this: [], that: []}
+        logs = {}
+        for rep in range(reps):
+            for side in ((this, that) if rep % 2 == 0 else (that, this)):
+                ns, logs[side] = _timed(side, case, horizon)
+                times[side].append(ns)
+        ratios = [a / b for a, b in zip(times[this], times[that])]
+        lo, hi = median_interval(ratios)
+        print(f"| {name} | {statistics.median(times[this]):.0f} | "
+              f"{statistics.median(times[that]):.0f} | {statistics.median(ratios):.3f} "
+              f"({lo:.3f}-{hi:.3f}; {min(ratios):.3f}-{max(ratios):.3f}) | "
+              f"{'yes' if logs[this] == logs[that] else 'no'} |", flush=True)
 
 
 def main() -> None:
@@ -56,7 +149,12 @@ def main() -> None:
     ap.add_argument("--other", required=True, type=Path)
     ap.add_argument("--reps", type=int, default=7)
     ap.add_argument("--horizon", type=float, default=10.0)
+    ap.add_argument("--same-process", action="store_true",
+                    help="time both checkouts in this process, in turns")
     a = ap.parse_args()
+    if a.same_process:
+        same_process(a.other.resolve(), a.reps, a.horizon)
+        return
     sides = {"this": ROOT, "other": a.other.resolve()}
     for path in sides.values():  # compile and cache both before timing
         child(path, 0.01)
@@ -67,7 +165,7 @@ def main() -> None:
     print("| friction | this ns/step | other ns/step | this / other | this / other, per "
           "repetition: median (range) | logs bit-identical |")
     print("|---|---|---|---|---|---|")
-    for fr in ("coulomb", "lugre", "coulomb rk4_events"):
+    for fr in CASES:
         med = {n: statistics.median(r[fr]["ns_per_step"] for r in rs) for n, rs in runs.items()}
         # each repetition's two processes ran one after the other: their ratio leaves out
         # the machine's slower drifts, which move both
