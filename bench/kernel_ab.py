@@ -15,9 +15,14 @@ package is copied, once, to a temporary folder as the package ``fcomp_other`` (i
 paths renamed in its text; its kernels compile there once, into that copy's numba cache),
 and each repetition calls both ``simulate()``, in turns (A B, then B A), in thread CPU
 time. A fresh process per run puts the machine's state of that second into each ratio;
-two runs a fraction of a second apart share it, and the ratio's spread narrows several
-times over (a range of 0.7-1.5 across processes, 0.98-1.06 in one). The table then also
-gives a 95 % interval of the median ratio (bootstrap over the repetitions).
+two runs a fraction of a second apart share it, and the ratio's spread narrows (on a
+quiet machine, 2026-12-25: a range of 0.71-1.46 across processes, 0.98-1.06 in one; both
+widen under load). The table then also gives a 95 % interval of the median ratio
+(bootstrap over the repetitions) and the ratio of the two fastest runs: a neighbour on the
+core's caches or on its other hardware thread only adds time, so the fastest run is the
+least disturbed. The interval leaves out what two runs of the same code differ by from
+one compile or one placement in memory to the next: two same-process runs of the same
+pair gave medians 1.00 and 1.03.
 """
 
 from __future__ import annotations
@@ -125,8 +130,8 @@ def same_process(other: Path, reps: int, horizon: float) -> None:
     this, that = importlib.import_module("fcomp"), importlib.import_module(OTHER)
     print(f"this: {Path(this.__file__).parent}, other: {other} (as {OTHER})", file=sys.stderr)
     print("| run | this ns/step | other ns/step | this / other, per repetition: median "
-          "(95 % interval; range) | logs bit-identical |")
-    print("|---|---|---|---|---|")
+          "(95 % interval; range) | this / other, fastest runs | logs bit-identical |")
+    print("|---|---|---|---|---|---|")
     for name, case in CASES.items():
         for side in (this, that):  # load (or compile) the kernels before timing
             _timed(side, case, 0.01)
@@ -141,6 +146,7 @@ def same_process(other: Path, reps: int, horizon: float) -> None:
         print(f"| {name} | {statistics.median(times[this]):.0f} | "
               f"{statistics.median(times[that]):.0f} | {statistics.median(ratios):.3f} "
               f"({lo:.3f}-{hi:.3f}; {min(ratios):.3f}-{max(ratios):.3f}) | "
+              f"{min(times[this]) / min(times[that]):.3f} | "
               f"{'yes' if logs[this] == logs[that] else 'no'} |", flush=True)
 
 

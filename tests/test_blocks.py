@@ -610,6 +610,19 @@ def test_delay_interpolation_not_exact_beyond_its_class_but_within_its_bound(int
     assert 1e-3 * bound(h) < errs.max() <= bound(h) * (1 + 1e-6)
 
 
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-1e6, 1e6), min_size=4, max_size=4), st.floats(1e-6, 1.0))
+def test_ring_value_half_step_is_hermite_bit_for_bit(values, h):
+    """The constant weights ring_value takes at w = 1/2 give hermite's value at w = 1/2 to
+    the bit, so that the short cut changes no log (tests/test_golden.py checks the logs)."""
+    a, da, b, db = values
+    buf = np.array([[a, da], [b, db]])
+    got = delay.ring_value(buf, 0, 1, 0, 1, 0.5, h, DELAY_INTERP["hermite"])
+    assert got == delay.hermite.py_func(a, da * h, b, db * h, 0.5)
+    assert math.copysign(1.0, got) == math.copysign(1.0, delay.hermite.py_func(
+        a, da * h, b, db * h, 0.5))
+
+
 def test_every_registered_variant_has_an_oracle():
     """A variant registered without an oracle here would be tested by nothing above."""
     for name in PREDICTORS:

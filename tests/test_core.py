@@ -185,3 +185,23 @@ def test_bound_on_the_compensation_only_leaves_the_law_free(method):
     assert projected.status == clipped.status == "ok"
     assert 0.0 <= projected["a_hat"].min() and projected["a_hat"].max() <= 0.94 + 1e-12
     assert clipped["a_hat"].min() < -1.0  # the unfiltered step kicks the free law down
+
+
+@pytest.mark.parametrize("bad", [math.inf, -math.inf, math.nan])
+def test_divergence_check_finds_any_state_that_is_not_finite(bad):
+    """fcomp.sim.loop.diverged sums y_j - y_j instead of testing each state: a run stops
+    when any one of the 17 states is infinite or NaN, and finite states far beyond any
+    physical size (1e308, whose sum would overflow; -0.0; the smallest subnormal) do not
+    stop it; |x| or |v| beyond solver.bound does."""
+    from fcomp.sim.loop import diverged
+    from fcomp.sim.packing import NSTATE, V, X
+
+    finite = [1e308, -1e308, -0.0, 5e-324] * 5
+    y = tuple(finite[:NSTATE])
+    bound = 1e9
+    small = tuple(0.0 if j in (X, V) else y[j] for j in range(NSTATE))
+    assert not diverged(small, bound)
+    for j in range(NSTATE):
+        assert diverged(tuple(bad if k == j else small[k] for k in range(NSTATE)), bound), j
+    assert diverged(tuple(2e9 if k == X else small[k] for k in range(NSTATE)), bound)
+    assert diverged(tuple(-2e9 if k == V else small[k] for k in range(NSTATE)), bound)

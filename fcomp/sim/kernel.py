@@ -14,7 +14,8 @@ body is written out in it, since an IR-inlined stage function that itself inline
 made numba compile this kernel in 36-39 s instead of 21 s. The state and the four RK4
 slopes are tuples (LLVM keeps them in registers; nothing is stored and re-read through
 arrays), the four delay lines share one (slot, signal) ring buffer whose slots are found
-without integer division, and stage 3 reuses stage 2's delayed samples. No fastmath and
+without integer division (once for both delays when the assumed delay is the true one),
+and stage 3 reuses stage 2's delayed samples. No fastmath and
 no reordering of the arithmetic: logs are bit-identical to the committed golden logs
 (tests/test_golden.py). The same source runs as plain Python under
 NUMBA_DISABLE_JIT=1.
@@ -78,10 +79,12 @@ def measure(buf, q_true, q_model, i, s, y, p, nx, nv):
     Before the first sample of the delay line it returns the initial value (Simulink's
     Transport Delay outputs its initial value until t >= T_d), which the kernel keeps in
     the row after the ring, buf[p.ring_size] (one array: each array an inlined function
-    takes costs a reference-count update per call)."""
+    takes costs a reference-count update per call). When the assumed delay is the true
+    one, the Smith models' copies are read at the slots the true delay found."""
     h = p.solver_step
     interp = p.measurement_interp
     size = p.ring_size
+    j0, j1, w = 0, 0, 0.0
     if p.delay_steps > 0.0:
         if q_true <= 0.0:
             x_o = buf[size, B_X]
@@ -98,7 +101,8 @@ def measure(buf, q_true, q_model, i, s, y, p, nx, nv):
             vmd = buf[size, B_VMV]
             xmd = buf[size, B_XM2]
         else:
-            j0, j1, w = ring_slots(q_model, i, s, size)
+            if p.assumed_delay_steps != p.delay_steps:  # else: the true delay's slots
+                j0, j1, w = ring_slots(q_model, i, s, size)
             vmd = ring_value(buf, B_VMV, NBUF + B_VMV, j0, j1, w, h, interp)
             xmd = ring_value(buf, B_XM2, NBUF + B_XM2, j0, j1, w, h, interp)
     else:

@@ -154,8 +154,10 @@ def log_row(log, row, t, y, x_o, v_o, sig, Fc, M):
 @njit(inline=True)
 def diverged(y, bound):
     """Whether the state has left the run's bound (solver.bound on |x| and |v|) or holds a
-    value that is not finite."""
-    ok = True
+    value that is not finite. y_j - y_j is +0 for a finite y_j and NaN for an infinite or
+    NaN one, so their sum is 0 exactly when every state is finite: one test, no branch per
+    state."""
+    nonfinite = 0.0
     for j in range(NSTATE):
-        ok = ok and math.isfinite(y[j])
-    return not ok or abs(y[X]) > bound or abs(y[V]) > bound
+        nonfinite += y[j] - y[j]
+    return not nonfinite == 0.0 or abs(y[X]) > bound or abs(y[V]) > bound

@@ -40,14 +40,20 @@ def ring_value(buf, col: int, dcol: int, j0: int, j1: int, w: float, h: float,
                interp: int) -> float:
     """Interpolated value of column ``col`` of a ring buffer buf[slot, column] between slots
     j0 and j1 (weight w); dcol holds the stored time derivatives for Hermite. The same
-    arithmetic in both layouts."""
+    arithmetic in both layouts. At w = 1/2, the half step of a delay of whole steps, the
+    Hermite weights are the constants 1/2, 1/8, 1/2 and -1/8, which :func:`hermite`
+    computes exactly (they are binary fractions): the same value, bit for bit."""
     a = buf[j0, col]
     if w == 0.0:
         return a
     b = buf[j1, col]
     if interp == LINEAR:
         return a + w * (b - a)
-    return hermite(a, buf[j0, dcol] * h, b, buf[j1, dcol] * h, w)
+    da = buf[j0, dcol] * h
+    db = buf[j1, dcol] * h
+    if w == 0.5:
+        return 0.5 * a + 0.125 * da + 0.5 * b + -0.125 * db
+    return hermite(a, da, b, db, w)
 
 
 # --- the delay line of the event-located method -----------------------------------------
