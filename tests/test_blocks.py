@@ -449,14 +449,15 @@ def test_each_sign_compiles_to_its_law_and_tends_to_sgn(decl):
 
 def test_a_sign_code_of_no_sign_gives_nan():
     """A sign code that no module of fcomp.model.sign declares does not fall through to
-    another sign's law: the sign and its band are NaN, so its runs diverge, and it has no
-    mode under rk4_events (however large the code: the mask's shift is guarded)."""
+    another sign's law: the sign and its band are NaN, so its runs diverge, at any v_hat
+    (inside or outside a band), and it is not taken for a smooth sign."""
     p = pack(make_params({}))
     for code in (len(SIGN_DECLARATIONS) + 7, 64, 1000, -1):
         q = p._replace(observer_sign=code)
-        assert math.isnan(observer.compensation_sign(q, 0.3))
+        for v in (-0.3, -0.0, 0.0, 1e-300, 0.3):
+            assert math.isnan(observer.compensation_sign(q, v))
         assert math.isnan(observer.sign_band(q))
-        assert observer.sign_is_smooth(q)
+        assert not observer.sign_is_smooth(q)
 
 # --------------------------------------------------------------------------------------
 # Reference waveforms

@@ -2,16 +2,12 @@
 0 gives no compensation, instead of the full compensation with a sign a transient of
 1e-12 m/s decides (docs/model.md, "The sign at 0")."""
 
-from fcomp.model.sign._spec import Sign
+from fcomp.model.sign._spec import Sign, three_valued
 
 
 def value(v, eps):
     """+1 above the band, -1 below it, 0 inside (its edges included)."""
-    if v > eps:
-        return 1.0
-    if v < -eps:
-        return -1.0
-    return 0.0
+    return three_valued(v, eps)
 
 
 def band(eps):

@@ -1,16 +1,12 @@
 """sgn(v_hat) with sgn(0) = 0, the law as printed in eqs. (32)-(35) (the paper's Simulink
 sign block)."""
 
-from fcomp.model.sign._spec import Sign
+from fcomp.model.sign._spec import Sign, three_valued
 
 
 def value(v, eps):
     """+1, -1, or 0 at v = 0 exactly."""
-    if v > 0.0:
-        return 1.0
-    if v < 0.0:
-        return -1.0
-    return 0.0
+    return three_valued(v, 0.0)
 
 
 def band(eps):

@@ -17,11 +17,8 @@ import math
 
 from fcomp.model.observer_g import G_FUNCTIONS
 from fcomp.model.sign import SIGNS
-from fcomp.sim.jit import branch, code_mask, in_mask, njit
-
-#: The signs of three values, -1, 0 and +1 (those that declare a dead band: rk4_events
-#: makes them a mode), as the bits of one integer (a constant of the compiled code).
-STEPPED = code_mask(s.code for s in SIGNS if s.band is not None)
+from fcomp.model.sign._spec import three_valued
+from fcomp.sim.jit import branch, njit
 
 
 _G_ARGS = "v, k, alpha, mu"
@@ -50,11 +47,20 @@ def g_prime(code: int, v: float, k: float, alpha: float, mu: float) -> float:
     return _slope(code, v, k, alpha, mu)
 
 
-#: s(v_hat) of the sign ``code`` (fcomp.model.sign), and the dead band of a sign of three
-#: values, dispatched on its code (fcomp.sim.jit.branch); NaN for a code of no sign
-_sign = branch("sign_value", "v, eps", {s.code: (s.value, "v, eps") for s in SIGNS}, math.nan)
+def _smooth(eps):
+    return True
+
+
+#: Of the sign ``code`` (fcomp.model.sign), dispatched on its code (fcomp.sim.jit.branch):
+#: whether it is smooth (declares no dead band; False for a code of no sign), the value of
+#: a smooth one and the dead band of one of three values (NaN for a code of neither)
+_is_smooth = branch("sign_is_smooth", "eps", {s.code: (_smooth, "eps") for s in SIGNS
+                                              if s.band is None}, False)
+_smooth_value = branch("sign_value", "v, eps", {s.code: (s.value, "v, eps") for s in SIGNS
+                                                if s.band is None}, math.nan)
 _band = branch("sign_band", "eps", {s.code: (s.band, "eps") for s in SIGNS
                                     if s.band is not None}, math.nan)
+_three_valued = njit(three_valued, inline=True, cache=False)
 
 
 @njit(inline=True)
@@ -62,16 +68,20 @@ def compensation_sign(p, v_hat: float) -> float:
     """The sign of v_hat in u = u_c + M a_hat sgn(v_hat) and in eq. (32), as observer.sign
     chooses (fcomp.model.sign): sgn with sgn(0) = 0 as printed; 0 inside the dead band
     |v_hat| <= eps; or the smooth tanh(v_hat / eps). Both variants tend to sgn as
-    eps -> 0."""
-    return _sign(p.observer_sign, v_hat, p.observer_sign_eps)
+    eps -> 0. A sign of three values is fcomp.model.sign's three_valued at its declared
+    band (NaN for a code of no sign), a smooth one its declared value: one test and a
+    band, which numba and LLVM compile to a faster step loop than a dispatch over every
+    sign's value (bench/kernel_ab.py --same-process)."""
+    if sign_is_smooth(p):
+        return _smooth_value(p.observer_sign, v_hat, p.observer_sign_eps)
+    return _three_valued(v_hat, sign_band(p))
 
 
 @njit(inline=True)
 def sign_is_smooth(p) -> bool:
     """Whether the run's sign is smooth (no dead band declared): rk4_events gives it no
-    mode and no event. So is a code of no sign, whose value is NaN."""
-    code = p.observer_sign
-    return not (0 <= code < 63 and in_mask(STEPPED, code))
+    mode and no event. A code of no sign is not: its band and its value are NaN."""
+    return _is_smooth(p.observer_sign, p.observer_sign_eps)
 
 
 @njit(inline=True)
