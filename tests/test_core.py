@@ -196,11 +196,11 @@ def test_divergence_check_finds_any_state_that_is_not_finite(bad):
     from fcomp.sim.loop import diverged
     from fcomp.sim.packing import NSTATE, V, X
 
-    finite = [1e308, -1e308, -0.0, 5e-324] * 5
-    y = tuple(finite[:NSTATE])
     bound = 1e9
-    small = tuple(0.0 if j in (X, V) else y[j] for j in range(NSTATE))
-    assert not diverged(small, bound)
+    for finite in (1e308, -1e308, -0.0, 5e-324):  # 15 states of 1e308 sum to inf
+        assert not diverged(tuple(0.0 if j in (X, V) else finite for j in range(NSTATE)),
+                            bound)
+    small = tuple(0.0 if j in (X, V) else 1e308 for j in range(NSTATE))
     for j in range(NSTATE):
         assert diverged(tuple(bad if k == j else small[k] for k in range(NSTATE)), bound), j
     assert diverged(tuple(2e9 if k == X else small[k] for k in range(NSTATE)), bound)

@@ -146,3 +146,21 @@ def test_a_table2_cell_converges_in_the_step(case, k, delay, base):
         out.append(result_metrics(r, run.metrics))
     for metric, tol in (("rise_time", 0.01), ("settling_time", 0.01), ("steady_state", 1e-3)):
         assert abs(out[0][metric] - out[1][metric]) <= tol, (metric, out)
+
+
+@pytest.mark.parametrize("predictor", ["exact", "none"])
+def test_an_event_run_of_a_sign_code_of_no_sign_diverges(predictor):
+    """With the exact predictor, or none, the printed sgn follows the mass's direction mode
+    and has no event of its own (fcomp.sim.events.sign_follows_mass). A sign code that no
+    module declares has a NaN band and must not be taken for sgn there: its run diverges
+    at once, as it does under rk4 (tests/test_blocks.py: its value is NaN)."""
+    from fcomp import make_params
+    from fcomp.model.registry import STATUS
+    from fcomp.sim.simulate import kernel_call
+
+    p = make_params({"solver.method": "rk4_events", "predictor.name": predictor,
+                     "solver.step": 1e-4, "solver.horizon": 0.5})
+    run, (kp, y0, log) = kernel_call(p)
+    out = run(kp._replace(observer_sign=99), y0, log, np.zeros(1, np.int8))
+    status, t_fail = out[1], out[2]  # (rows, status, time of divergence, ...)
+    assert status == STATUS["diverged"] and t_fail <= 0.01

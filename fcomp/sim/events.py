@@ -85,9 +85,9 @@ from fcomp.sim.blocks.predictor import (EXACT, NONE as NONE_PREDICTOR, predict_v
                                         predictor_rate)
 from fcomp.sim.blocks.reference import next_edge
 from fcomp.sim.jit import address, njit, view
-from fcomp.sim.loop import (B_V, B_VMV, B_X, B_XM2, DIVERGED, INTERRUPTED, OK, STOP_MASK, at_rest, controller,
-                            diverged, log_row, observed, rk4_update, stage, state_of,
-                            with_bristle, with_observer)
+from fcomp.sim.loop import (B_V, B_VMV, B_X, B_XM2, DIVERGED, INTERRUPTED, OK, STOP_MASK,
+                            at_rest, controller, diverged, log_row, observed, rk4_update,
+                            stage, state_of, with_bristle, with_observer)
 from fcomp.sim.packing import V, VMV, W0, W1, W2, W3, WH, X, XM2, ZB, ZO
 
 FREE, LOWER, UPPER = 0, 1, 2  # projection modes
@@ -118,8 +118,8 @@ def sign_follows_mass(p):
     predictor, v_hat = v) or that mode T_d ago (no prediction, v_hat = v_o, without noise
     or quantization on it): then s switches with d, or at the breakpoints d's switches
     make, and needs no event function of its own. Only for the printed sgn (of three
-    values, with no dead band)."""
-    if sign_is_smooth(p) or sign_band(p) > 0.0:
+    values, with no dead band; not for a code of no sign, whose band is NaN)."""
+    if sign_is_smooth(p) or not sign_band(p) == 0.0:
         return False
     return p.predictor_name == EXACT or (p.predictor_name == NONE_PREDICTOR
                                          and p.measurement_noise_v == 0.0

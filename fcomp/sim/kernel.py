@@ -101,7 +101,7 @@ def measure(buf, q_true, q_model, i, s, y, p, nx, nv):
             vmd = buf[size, B_VMV]
             xmd = buf[size, B_XM2]
         else:
-            if p.assumed_delay_steps != p.delay_steps:  # else: the true delay's slots
+            if q_model != q_true or not p.delay_steps > 0.0:  # else: the true delay's slots
                 j0, j1, w = ring_slots(q_model, i, s, size)
             vmd = ring_value(buf, B_VMV, NBUF + B_VMV, j0, j1, w, h, interp)
             xmd = ring_value(buf, B_XM2, NBUF + B_XM2, j0, j1, w, h, interp)

@@ -3,7 +3,8 @@
 A sign is one module of this package that defines ``S``, a :class:`Sign`. Its laws are
 plain Python functions of floats, so that this package imports neither numba nor the
 simulation; fcomp.sim.blocks.observer compiles them into the kernels. A law may call only
-:func:`three_valued`, ``abs``, ``min``, ``max`` and ``math``.
+``abs``, ``min``, ``max`` and ``math``; the ``value`` of a sign that declares a band is
+:func:`three_valued` at it (the kernels compile that function, not the module's value).
 """
 
 from __future__ import annotations
