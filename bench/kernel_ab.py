@@ -124,14 +124,41 @@ def median_interval(ratios: list[float], level: float = 0.95) -> tuple[float, fl
     return float(np.quantile(medians, tail)), float(np.quantile(medians, 1.0 - tail))
 
 
-def same_process(other: Path, reps: int, horizon: float) -> None:
-    """Both checkouts timed in this process, in turns (the module docstring)."""
+def commit_of(path: Path) -> str:
+    """The short commit of the checkout ``path``, with "+ changes" when its fcomp/ differs
+    from that commit."""
+    git = ["git", "-C", str(path)]
+    head = subprocess.run([*git, "rev-parse", "--short", "HEAD"], capture_output=True,
+                          text=True).stdout.strip() or "unknown"
+    dirty = subprocess.run([*git, "status", "--porcelain", "--", "fcomp"], capture_output=True,
+                           text=True).stdout.strip()
+    return f"{head} + changes" if dirty else head
+
+
+def markdown(rows: list[dict]) -> list[str]:
+    """The lines of the table of a same-process comparison's ``rows``."""
+    L = ["| run | this ns/step | other ns/step | this / other, per repetition: median "
+         "(95 % interval; range) | this / other, fastest runs | logs bit-identical |",
+         "|---|---|---|---|---|---|"]
+    for r in rows:
+        (lo, hi), (least, most) = r["interval"], r["range"]
+        L.append(f"| {r['run']} | {r['this_ns']:.0f} | {r['other_ns']:.0f} | "
+                 f"{r['ratio']:.3f} ({lo:.3f}-{hi:.3f}; {least:.3f}-{most:.3f}) | "
+                 f"{r['fastest_ratio']:.3f} | {'yes' if r['same_logs'] else 'no'} |")
+    return L
+
+
+def same_process(other: Path, reps: int, horizon: float) -> dict:
+    """Both checkouts timed in this process, in turns (the module docstring): the
+    comparison as a dict, its table printed row by row."""
     sys.path[:0] = [str(ROOT), str(other_package(other))]
     this, that = importlib.import_module("fcomp"), importlib.import_module(OTHER)
     print(f"this: {Path(this.__file__).parent}, other: {other} (as {OTHER})", file=sys.stderr)
-    print("| run | this ns/step | other ns/step | this / other, per repetition: median "
-          "(95 % interval; range) | this / other, fastest runs | logs bit-identical |")
-    print("|---|---|---|---|---|---|")
+    out = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+           "this": commit_of(ROOT), "other": commit_of(other), "reps": reps,
+           "horizon_s": horizon, "load_start": os.getloadavg()[0], "rows": []}
+    for line in markdown([]):
+        print(line)
     for name, case in CASES.items():
         for side in (this, that):  # load (or compile) the kernels before timing
             _timed(side, case, 0.01)
@@ -142,12 +169,16 @@ def same_process(other: Path, reps: int, horizon: float) -> None:
                 ns, logs[side] = _timed(side, case, horizon)
                 times[side].append(ns)
         ratios = [a / b for a, b in zip(times[this], times[that])]
-        lo, hi = median_interval(ratios)
-        print(f"| {name} | {statistics.median(times[this]):.0f} | "
-              f"{statistics.median(times[that]):.0f} | {statistics.median(ratios):.3f} "
-              f"({lo:.3f}-{hi:.3f}; {min(ratios):.3f}-{max(ratios):.3f}) | "
-              f"{min(times[this]) / min(times[that]):.3f} | "
-              f"{'yes' if logs[this] == logs[that] else 'no'} |", flush=True)
+        row = {"run": name, "this_ns": statistics.median(times[this]),
+               "other_ns": statistics.median(times[that]),
+               "ratio": statistics.median(ratios), "interval": median_interval(ratios),
+               "range": (min(ratios), max(ratios)),
+               "fastest_ratio": min(times[this]) / min(times[that]),
+               "same_logs": logs[this] == logs[that]}
+        out["rows"].append(row)
+        print(markdown([row])[-1], flush=True)
+    out["load_end"] = os.getloadavg()[0]
+    return out
 
 
 def main() -> None:
@@ -157,9 +188,17 @@ def main() -> None:
     ap.add_argument("--horizon", type=float, default=10.0)
     ap.add_argument("--same-process", action="store_true",
                     help="time both checkouts in this process, in turns")
+    ap.add_argument("--json", type=Path,
+                    help="with --same-process: add the comparison to this file (one entry "
+                         "per other commit; bench/results/kernel_ab.json is rendered in "
+                         "docs/performance.md)")
     a = ap.parse_args()
     if a.same_process:
-        same_process(a.other.resolve(), a.reps, a.horizon)
+        result = same_process(a.other.resolve(), a.reps, a.horizon)
+        if a.json:
+            kept = json.loads(a.json.read_text())["comparisons"] if a.json.exists() else []
+            kept = [c for c in kept if c["other"] != result["other"]] + [result]
+            a.json.write_text(json.dumps({"comparisons": kept}, indent=1) + "\n")
         return
     sides = {"this": ROOT, "other": a.other.resolve()}
     for path in sides.values():  # compile and cache both before timing

@@ -392,6 +392,7 @@ def render(res) -> str:
     L += c_loop_section()
     L += specialise_section(res)
     L += event_cost_section()
+    L += kernel_ab_section()
     L += convergence_sections()
     L += step_halving_section()
     L += conditioning_cost_section()
@@ -538,6 +539,32 @@ def event_cost_section() -> list[str]:
                  f"{statistics.median(r['fixed_s']) * 1e3:.0f} | "
                  f"{r['ratio_median']:.2f} ({lo:.2f}-{hi:.2f}) |")
     L += [""]
+    return L
+
+
+def kernel_ab_section() -> list[str]:
+    """The kernels against earlier checkouts, from bench/kernel_ab.py --same-process."""
+    d = _bench_result("kernel_ab.json")
+    if d is None:
+        return []
+    from kernel_ab import markdown  # (bench/ is on sys.path)
+
+    L = ["### The kernels against earlier code", "",
+         "From `python bench/kernel_ab.py --same-process --other PATH --json "
+         "bench/results/kernel_ab.json`: this checkout's `simulate()` and the other's, in one "
+         "process, in turns, thread CPU time per step of a Coulomb and a LuGre run under "
+         "plain RK4 (h = 1e-5 s) and a Coulomb run under rk4_events (h = 1e-4 s); the "
+         "repetitions' own ratios this / other, their median with a bootstrap 95 % interval "
+         "and their range, and the ratio of the fastest runs. Two runs of the same pair can "
+         "differ by more than the interval says (one compile, or one placement in memory, "
+         "differs from the next), so a ratio within a few per cent of 1 is no change this "
+         "machine resolves. 84359c7 is the code before the model choices became one module "
+         "each (stops 29-30), 5d2e8fd the code before any of issue 20's restructuring (with "
+         "the event kernel's rework of issue 23 between it and today).", ""]
+    for c in d["comparisons"]:
+        L += [f"{c['this']} against {c['other']} ({c['date']}, {c['reps']} repetitions of "
+              f"{c['horizon_s']:g} s each, load average {c['load_start']:.1f} at the start):",
+              ""] + markdown(c["rows"]) + [""]
     return L
 
 
