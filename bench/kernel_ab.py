@@ -1,6 +1,7 @@
 """Kernel speed of this checkout against another one (before/after a change), side by side.
 
-    python bench/kernel_ab.py --other PATH [--reps 7] [--horizon 10] [--same-process]
+    python bench/kernel_ab.py --other PATH [--reps 7] [--horizon 10]
+                              [--same-process [--json FILE]]
 
 PATH is another checkout of fcomp (for example ``git worktree add /tmp/before HEAD~3``).
 Each repetition runs one fresh process per checkout, alternating A B A B, and each process
@@ -51,26 +52,26 @@ CASES = {"coulomb": {"friction.model": "coulomb", "solver.step": 1e-5},
          "coulomb rk4_events": {"friction.model": "coulomb", "solver.method": "rk4_events",
                                 "solver.step": 1e-4}}
 
+#: A child process of the other checkout: this file's _timed on its fcomp, in process CPU
+#: time (argv: horizon, CASES as JSON, this file's folder).
 CHILD = r"""
-import hashlib, json, sys, time
-from fcomp import simulate
+import json, sys, time
+sys.path.append(sys.argv[3])
+import fcomp
+from kernel_ab import _timed
 out = {}
 for fr, case in json.loads(sys.argv[2]).items():
-    p = {**case, "solver.horizon": float(sys.argv[1])}
-    simulate({**p, "solver.horizon": 0.01})  # load the cached kernel
-    c0 = time.process_time()
-    r = simulate(p)
-    cpu = time.process_time() - c0
-    steps = round(p["solver.horizon"] / p["solver.step"])
-    digest = hashlib.sha256(b"".join(r.data[c].tobytes() for c in r.data)).hexdigest()
-    out[fr] = {"ns_per_step": cpu / steps * 1e9, "log": digest}
+    _timed(fcomp, case, 0.01)  # load the cached kernel
+    ns, digest = _timed(fcomp, case, float(sys.argv[1]), time.process_time)
+    out[fr] = {"ns_per_step": ns, "log": digest}
 print(json.dumps(out))
 """
 
 
 def child(path: Path, horizon: float) -> dict:
     env = {**os.environ, "PYTHONPATH": str(path)}
-    res = subprocess.run([sys.executable, "-c", CHILD, str(horizon), json.dumps(CASES)], env=env, cwd=path,
+    res = subprocess.run([sys.executable, "-c", CHILD, str(horizon), json.dumps(CASES),
+                          str(Path(__file__).resolve().parent)], env=env, cwd=path,
                          capture_output=True, text=True, check=True)
     return json.loads(res.stdout.strip().splitlines()[-1])
 
@@ -104,12 +105,13 @@ def other_package(path: Path) -> Path:
     return root
 
 
-def _timed(fcomp, case: dict, horizon: float) -> tuple[float, str]:
-    """(thread CPU ns per step, digest of the log) of one run of ``fcomp.simulate``."""
+def _timed(fcomp, case: dict, horizon: float, clock=time.thread_time) -> tuple[float, str]:
+    """(CPU ns per step by ``clock``, digest of the log) of one run of ``fcomp.simulate``
+    (``fcomp`` the package: this checkout's, the other's copy, or a child's)."""
     p = {**case, "solver.horizon": horizon}
-    c0 = time.thread_time()
+    c0 = clock()
     r = fcomp.simulate(p)
-    cpu = time.thread_time() - c0
+    cpu = clock() - c0
     digest = hashlib.sha256(b"".join(r.data[c].tobytes() for c in r.data)).hexdigest()
     return cpu / round(horizon / case["solver.step"]) * 1e9, digest
 

@@ -15,10 +15,9 @@ made numba compile this kernel in 36-39 s instead of 21 s. The state and the fou
 slopes are tuples (LLVM keeps them in registers; nothing is stored and re-read through
 arrays), the four delay lines share one (slot, signal) ring buffer whose slots are found
 without integer division (once for both delays when the assumed delay is the true one),
-and stage 3 reuses stage 2's delayed samples. No fastmath and
-no reordering of the arithmetic: logs are bit-identical to the committed golden logs
-(tests/test_golden.py). The same source runs as plain Python under
-NUMBA_DISABLE_JIT=1.
+and stage 3 reuses stage 2's delayed samples. No fastmath and no reordering of the
+arithmetic: logs are bit-identical to the committed golden logs (tests/test_golden.py).
+The same source runs as plain Python under NUMBA_DISABLE_JIT=1.
 """
 from __future__ import annotations
 

@@ -14,9 +14,9 @@ module here (docs/model.md, "Adding another model choice").
 from __future__ import annotations
 
 from fcomp.model.declared import declared
-from fcomp.model.sign._spec import Sign
+from fcomp.model.sign._spec import Sign, three_valued
 
 #: Every sign, by code.
 SIGNS: tuple[Sign, ...] = declared(__name__, __path__, "S")
 
-__all__ = ["Sign", "SIGNS"]
+__all__ = ["Sign", "SIGNS", "three_valued"]

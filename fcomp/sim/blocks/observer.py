@@ -16,8 +16,7 @@ from __future__ import annotations
 import math
 
 from fcomp.model.observer_g import G_FUNCTIONS
-from fcomp.model.sign import SIGNS
-from fcomp.model.sign._spec import three_valued
+from fcomp.model.sign import SIGNS, three_valued
 from fcomp.sim.jit import branch, njit
 
 
@@ -48,6 +47,7 @@ def g_prime(code: int, v: float, k: float, alpha: float, mu: float) -> float:
 
 
 def _smooth(eps):
+    """The answer of :data:`_is_smooth` for the code of a smooth sign."""
     return True
 
 
