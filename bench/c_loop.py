@@ -20,9 +20,14 @@ For each configuration below, up to five implementations of one plain-RK4 run:
 All C builds get the numbers from fcomp itself (fcomp.sim.packing.pack and initial_state),
 so all start from the same bits; the logs are compared bit for bit (largest difference
 reported if not). Timing: thread CPU time (time.thread_time_ns; waiting for a core on a
-shared machine is not counted) around each call, repetitions interleaved, medians per step
-(and the minima, which vary less on a loaded machine). Prints markdown tables and writes
-the numbers as JSON.
+shared machine is not counted) around each call, repetitions interleaved (in turns: the
+order of the implementations reversed every other repetition), medians per step (and the
+minima, which vary less on a loaded machine). A ratio fcomp / C is the median over the
+repetitions of fcomp's time over that C build's in the same repetition, which the
+machine's speed of the moment moves much less than the times themselves, with a bootstrap
+95 % interval of that median (bench/kernel_ab.py's median_interval; it leaves out what
+differs from one compile or one placement in memory to the next). Prints markdown tables
+and writes the numbers as JSON.
 
 The C code is compiled with gcc, without fast-math and with -ffp-contract=off, into
 build/c_loop/ (git-ignored), together with fcomp_layout.h: the parameter struct, the
@@ -57,6 +62,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from kernel_ab import median_interval  # noqa: E402  (bench/ is on sys.path)
 from fcomp.sim import kernel, packing  # noqa: E402
 from fcomp.sim.simulate import new_log  # noqa: E402
 from fcomp.sim.packing import FIELDS, LOG_COLUMNS, NLOG, initial_state, log_rows, pack  # noqa: E402
@@ -287,7 +293,7 @@ def fma_count(asm: str) -> int:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--reps", type=int, default=7)
+    ap.add_argument("--reps", type=int, default=15)
     ap.add_argument("--steps", type=int, default=400_000, help="RK4 steps per run")
     ap.add_argument("--opt", default="-O3", help="gcc optimisation level")
     ap.add_argument("--march", default="native", help="gcc -march (numba targets this CPU)")
@@ -350,12 +356,13 @@ def main() -> None:
         fma = {"numba": fma_count(asm)}
         fma.update({s.stem: fma_count(s.read_text()) for s in LISTINGS})
 
-    # timing: A B C A B C ..., fresh log arrays allocated outside the timed call
+    # timing: A B C, C B A, ..., fresh log arrays allocated outside the timed call
     for c in cases:
         c["cpu_ns"] = {impl: [] for impl in c["runners"]}
-    for _ in range(a.reps):
+    for rep in range(a.reps):
         for c in cases:
-            for impl, run in c["runners"].items():
+            order = list(c["runners"].items())
+            for impl, run in (order if rep % 2 == 0 else order[::-1]):
                 log = empty_log(impl, c["kp"])
                 t0 = time.thread_time_ns()
                 run(log)
@@ -369,19 +376,27 @@ def main() -> None:
     print("|---|---|" + "---|" * (2 * len(C_IMPLS)) + "---|")
     for c in cases:
         m = {impl: statistics.median(v) for impl, v in c["cpu_ns"].items()}
+        paired = {i: [f / b for f, b in zip(c["cpu_ns"]["fcomp"], c["cpu_ns"][i])]
+                  for i in C_IMPLS if i in m}
+        over = {i: statistics.median(r) for i, r in paired.items()}
         low = {impl: min(v) for impl, v in c["cpu_ns"].items()}
         mark = "; ".join(f"{NAMES[i]} " + ("identical" if c["check"][i]["identical"] else
                                            f"max diff {c['check'][i].get('max_abs_diff', 0):.1e}")
                          for i in c["check"])
         ns = " | ".join(f"{m[i]:.0f}" if i in m else "-" for i in C_IMPLS)
-        ratio = " | ".join(f"{m['fcomp'] / m[i]:.2f}" if i in m else "-" for i in C_IMPLS)
+        ratio = " | ".join(f"{over[i]:.2f}" if i in m else "-" for i in C_IMPLS)
         print(f"| {c['name']} | {m['fcomp']:.0f} | {ns} | {ratio} | {mark} |")
         table.append({"configuration": c["name"], "overrides": c["overrides"],
                      "n_steps": c["kp"].n_steps, "steps_done": c["steps_done"],
                      "status": c["ends"]["fcomp"][1], "log_rows": c["ends"]["fcomp"][0],
                      "specialised_defines": c["defines"],
                      "median_ns_per_step": m, "min_ns_per_step": low,
-                     **{f"fcomp_over_{i}": m["fcomp"] / m[i] for i in C_IMPLS if i in m},
+                     **{f"fcomp_over_{i}": over[i] for i in over},
+                     **{f"fcomp_over_{i}_interval": median_interval(r)
+                        for i, r in paired.items()},
+                     **({"c_runtime_over_c_fast": statistics.median(
+                         b / f for b, f in zip(c["cpu_ns"]["c_runtime"], c["cpu_ns"]["c_fast"]))}
+                        if "c_runtime" in m else {}),
                      "ns_per_step": c["cpu_ns"], "logs": c["check"]})
     elapsed = time.perf_counter() - started
     # on a loaded machine the fastest repetition varies less than the median
@@ -391,6 +406,13 @@ def main() -> None:
         low = r["min_ns_per_step"]
         cells = " | ".join(f"{low[i]:.0f}" if i in low else "-" for i in C_IMPLS)
         print(f"| {r['configuration']} | {low['fcomp']:.0f} | {cells} |")
+    print("\n| configuration | fcomp / C fast: median (95 % interval) | C run-time / C fast |")
+    print("|---|---|---|")
+    for r in table:
+        lo, hi = r["fcomp_over_c_fast_interval"]
+        rt = r.get("c_runtime_over_c_fast")
+        print(f"| {r['configuration']} | {r['fcomp_over_c_fast']:.3f} ({lo:.3f}-{hi:.3f}) | "
+              + (f"{rt:.3f} |" if rt else "- |"))
     print(f"\nthread CPU time per step, medians of {a.reps} interleaved repetitions; gcc "
           f"{' '.join(base_flags)}; FMA instructions: {fma or 'not counted (run with --asm)'}; "
           f"load average {load_start[0]:.2f} at the start, {load_end[0]:.2f} at the end; "
