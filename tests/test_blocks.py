@@ -153,6 +153,30 @@ def test_compiled_predictors_equal_their_python_source():
         predictor.heun_prediction.py_func(0.3, 0.1, 0.4, 0.2, 50.0), rel=1e-15)
 
 
+#: Floats of the filters' inputs and states, signed zeros and the infinities among them.
+_VALUES = st.floats(allow_nan=False, width=64) | st.sampled_from([0.0, -0.0, math.inf, -math.inf])
+
+
+@settings(max_examples=300, deadline=None)
+@given(n=st.integers(0, MAX_PREDICTOR_ORDER), v_o=_VALUES,
+       w=st.lists(_VALUES, min_size=4, max_size=4),
+       c=st.lists(st.floats(-10.0, 10.0), min_size=4, max_size=4), N=st.floats(1.0, 1e4))
+def test_cascade_sum_is_all_four_terms_left_to_right_to_the_bit(n, v_o, w, c, N):
+    """The cascade's v_hat is v_o + c_1 d_1 + c_2 d_2 + c_3 d_3 + c_4 d_4 summed left to
+    right over all four terms, d_j = 0 and c_j = +0 above the order n (as packed), for
+    the compiled block and its Python source, whatever shortcut an order takes: bit for
+    bit, -0 and NaN included."""
+    c = [cj if j < n else 0.0 for j, cj in enumerate(c)]
+    d, u = [], v_o
+    for j in range(MAX_PREDICTOR_ORDER):
+        u = N * (u - w[j]) if j < n else 0.0
+        d.append(u)
+    expected = v_o + c[0] * d[0] + c[1] * d[1] + c[2] * d[2] + c[3] * d[3]
+    for fn in (predictor.cascade_prediction, predictor.cascade_prediction.py_func):
+        got = fn(v_o, *w, *c, n, N)
+        assert np.array(got).tobytes() == np.array([expected, *d]).tobytes()
+
+
 def test_declared_coefficients_are_the_papers_and_fit_the_kernel():
     """Each predictor's declaration (fcomp.model.predictor) gives the paper's c_j (to
     round-off: eq. 28's factorial ratios are computed here, not written as T_d/2) and the
@@ -168,7 +192,8 @@ def test_declared_coefficients_are_the_papers_and_fit_the_kernel():
         assert predictor.predictor_order(v.name, co) == len(want), v.name
         got = predictor.predictor_coefficients(v.name, 0.2, co)
         assert got[: len(want)] == pytest.approx(want, rel=1e-15), v.name
-        assert not got[len(want):].any(), v.name
+        # +0 above the order, bit for bit: cascade_prediction's sum relies on it
+        assert got[len(want):].tobytes() == bytes(8 * (len(got) - len(want))), v.name
     too_long = tuple(range(1, MAX_PREDICTOR_ORDER + 2))
     with pytest.raises(ValueError, match="MAX_PREDICTOR_ORDER"):
         predictor.predictor_coefficients("general", 0.2, too_long)
