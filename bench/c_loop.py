@@ -1,7 +1,8 @@
 """fcomp's numba kernel against the same loop written by hand in C (bench/c_loop/).
 
-    python bench/c_loop.py [--reps 7] [--steps 400000] [--opt -O3] [--march native]
+    python bench/c_loop.py [--reps 15] [--steps 400000] [--opt -O3] [--march native]
                            [--state-loops] [--out bench/results/c_loop.json] [--asm]
+                           [--dispatch]
 
 For each configuration below, up to five implementations of one plain-RK4 run:
 
@@ -28,6 +29,10 @@ machine's speed of the moment moves much less than the times themselves, with a 
 95 % interval of that median (bench/kernel_ab.py's median_interval; it leaves out what
 differs from one compile or one placement in memory to the next). Prints markdown tables
 and writes the numbers as JSON.
+
+--dispatch also times loop.c with one model choice at a time fixed (one -DFIX_... each,
+the others branched on at run time), against C run-time in the same repetitions: what
+each of the choices fcomp's one kernel branches on costs a C loop of its structure.
 
 The C code is compiled with gcc, without fast-math and with -ffp-contract=off, into
 build/c_loop/ (git-ignored), together with fcomp_layout.h: the parameter struct, the
@@ -300,6 +305,8 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=OUT)
     ap.add_argument("--state-loops", action="store_true",
                     help="build loop.c with plain loops over the state (-DSTATE_LOOPS=1)")
+    ap.add_argument("--dispatch", action="store_true",
+                    help="also time loop.c with each model choice fixed alone")
     ap.add_argument("--asm", action="store_true",
                     help="write numba's and gcc's assembly to build/c_loop/")
     a = ap.parse_args()
@@ -327,6 +334,10 @@ def main() -> None:
                           ("c_runtime", runtime)):
             if not lib.unsupported(cp):  # loop.c has linear delays only
                 runners[impl] = lambda log, f=lib, cp=cp, y0=y0: f(cp, y0, log)
+        if a.dispatch and "c_runtime" in runners:
+            for macro, value in defines.items():
+                one = CLoop(build({macro: value}, base_flags, False))
+                runners[f"fix_{macro}"] = lambda log, f=one, cp=cp, y0=y0: f(cp, y0, log)
         cases.append({"name": name, "overrides": overrides, "kp": kp, "y0": y0, "cp": cp,
                       "defines": defines, "runners": runners})
 
@@ -397,7 +408,12 @@ def main() -> None:
                      **({"c_runtime_over_c_fast": statistics.median(
                          b / f for b, f in zip(c["cpu_ns"]["c_runtime"], c["cpu_ns"]["c_fast"]))}
                         if "c_runtime" in m else {}),
-                     "ns_per_step": c["cpu_ns"], "logs": c["check"]})
+                     "ns_per_step": c["cpu_ns"], "logs": c["check"],
+                     **({"dispatch": {
+                         ("all" if i == "c_spec" else i[4:]): statistics.median(
+                             f / b for f, b in zip(c["cpu_ns"][i], c["cpu_ns"]["c_runtime"]))
+                         for i in c["cpu_ns"] if i.startswith("fix_") or i == "c_spec"}}
+                        if a.dispatch and "c_runtime" in m else {})})
     elapsed = time.perf_counter() - started
     # on a loaded machine the fastest repetition varies less than the median
     print(f"\n| configuration | minimum ns/step: fcomp | {names} |")
@@ -413,6 +429,14 @@ def main() -> None:
         rt = r.get("c_runtime_over_c_fast")
         print(f"| {r['configuration']} | {r['fcomp_over_c_fast']:.3f} ({lo:.3f}-{hi:.3f}) | "
               + (f"{rt:.3f} |" if rt else "- |"))
+    fixed = [r for r in table if r.get("dispatch")]
+    if fixed:
+        macros = list(fixed[0]["dispatch"])  # "all": C specialised
+        print("\n| configuration | fixed / C run-time: " + " | ".join(macros) + " |")
+        print("|---|" + "---|" * len(macros))
+        for r in fixed:
+            print(f"| {r['configuration']} | "
+                  + " | ".join(f"{r['dispatch'][k]:.3f}" for k in macros) + " |")
     print(f"\nthread CPU time per step, medians of {a.reps} interleaved repetitions; gcc "
           f"{' '.join(base_flags)}; FMA instructions: {fma or 'not counted (run with --asm)'}; "
           f"load average {load_start[0]:.2f} at the start, {load_end[0]:.2f} at the end; "

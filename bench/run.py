@@ -431,7 +431,9 @@ def c_loop_section() -> list[str]:
     L = ["### The kernel against hand-written C loops", "",
          f"From `python bench/c_loop.py` (bench/results/c_loop.json, {d['date']}, medians of "
          f"{d['reps']} interleaved repetitions of {d['steps']:,} plain-RK4 steps, thread CPU "
-         f"time; gcc {' '.join(d['gcc_flags'][:4])}). *C fast* (bench/c_loop/fast.c) is the "
+         f"time; gcc {' '.join(d['gcc_flags'][:4])}; a ratio is the median of the "
+         "repetitions' own ratios, with its bootstrap 95 % interval for C fast). *C fast* "
+         "(bench/c_loop/fast.c) is the "
          "bound: written for speed from the paper's equations for one configuration at a "
          "time, with only the states that configuration moves, the delay line's slots found "
          "once per step and once for both delays, and one finiteness test of the state per "
@@ -455,11 +457,48 @@ def c_loop_section() -> list[str]:
                   for i, v in logs.items() if not v.get("identical")]
         same = "bit-identical" + (" but " + ", ".join(differ) if differ else "")
         ns = " | ".join(f"{m[i]:.0f}" if i in m else "-" for i in impls)
-        ratio = " | ".join(f"{c[f'fcomp_over_{i}']:.2f}" if f"fcomp_over_{i}" in c else "-"
-                           for i in impls)
+        ratio = " | ".join(_c_ratio(c, i) for i in impls)
         L.append(f"| {c['configuration']} | {m['fcomp']:.0f} | {ns} | {ratio} | {same} |")
+    over = [c["fcomp_over_c_fast"] for c in d["configurations"]]
+    runtime = [c["c_runtime_over_c_fast"] for c in d["configurations"]
+               if "c_runtime_over_c_fast" in c]
+    fastest = [c["min_ns_per_step"]["fcomp"] / c["min_ns_per_step"]["c_fast"]
+               for c in d["configurations"]]
+    L += ["", f"fcomp's kernel takes {min(over):.2f}-{max(over):.2f}x C fast's time per step, "
+          f"{min(fastest):.2f}-{max(fastest):.2f}x in the fastest run of each (issue 23 asks "
+          "for at most 1.2x without a kernel per configuration)."]
+    if runtime:
+        L[-1] += (f" C run-time, loop.c branching on the model choices at run time as fcomp's "
+                  f"one kernel does, takes {min(runtime):.2f}-{max(runtime):.2f}x C fast's in "
+                  "the same repetitions: most of the distance is what a loop compiled once "
+                  "for every configuration pays for its branches, in C as well.")
+    fixed = [c for c in d["configurations"] if c.get("dispatch")]
+    if fixed:
+        macros = [k for k in fixed[0]["dispatch"] if k != "all"]
+        L += ["", "What each choice costs a C loop that branches on it (`--dispatch`): loop.c "
+              "with that one choice fixed at compile time (`-DFIX_...`), the others "
+              "branched on at run time, over C run-time's time in the same repetitions; "
+              "*all* is C specialised.", "",
+              "| configuration | all | " + " | ".join(m[4:].lower() for m in macros) + " |",
+              "|---|---|" + "---|" * len(macros)]
+        for c in fixed:
+            q = c["dispatch"]
+            L.append(f"| {c['configuration']} | {q['all']:.3f} | "
+                     + " | ".join(f"{q[m]:.3f}" for m in macros) + " |")
     L += [""]
     return L
+
+
+def _c_ratio(c: dict, impl: str) -> str:
+    """A cell fcomp / ``impl`` of the C-loop table: the median ratio, with its interval
+    for C fast."""
+    if f"fcomp_over_{impl}" not in c:
+        return "-"
+    cell = f"{c[f'fcomp_over_{impl}']:.2f}"
+    if impl == "c_fast" and "fcomp_over_c_fast_interval" in c:
+        lo, hi = c["fcomp_over_c_fast_interval"]
+        cell += f" ({lo:.2f}-{hi:.2f})"
+    return cell
 
 
 def specialise_section(res) -> list[str]:
