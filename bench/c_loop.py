@@ -280,7 +280,7 @@ def numba_code(kp, y0) -> tuple[str, str]:
 
     fresh = numba.njit(cache=False, fastmath=False, error_model="numpy")(
         kernel.simulate_kernel.py_func)
-    fresh(kp, y0, new_log(log_rows(kp)))
+    fresh(kp, y0, new_log(log_rows(kp)), NO_STOP)
     sig = fresh.signatures[0]
     return fresh.inspect_asm(sig), fresh.inspect_llvm(sig)
 
