@@ -351,7 +351,7 @@ def main() -> None:
             c["logs"][impl] = log[:rows]
             c["ends"][impl] = (int(rows), STATUS_NAMES[int(status)], float(t_fail))
         c["check"] = {impl: compare(c["logs"]["fcomp"], c["logs"][impl])
-                      for impl in C_IMPLS if impl in c["runners"]}
+                      for impl in c["runners"] if impl != "fcomp"}
         for impl in c["check"]:
             if not same_end(c["ends"][impl], c["ends"]["fcomp"]):
                 c["check"][impl]["identical"] = False
@@ -391,7 +391,7 @@ def main() -> None:
                   for i in C_IMPLS if i in m}
         over = {i: statistics.median(r) for i, r in paired.items()}
         low = {impl: min(v) for impl, v in c["cpu_ns"].items()}
-        mark = "; ".join(f"{NAMES[i]} " + ("identical" if c["check"][i]["identical"] else
+        mark = "; ".join(f"{NAMES.get(i, i)} " + ("identical" if c["check"][i]["identical"] else
                                            f"max diff {c['check'][i].get('max_abs_diff', 0):.1e}")
                          for i in c["check"])
         ns = " | ".join(f"{m[i]:.0f}" if i in m else "-" for i in C_IMPLS)

@@ -428,12 +428,14 @@ def c_loop_section() -> list[str]:
     both = [c["median_ns_per_step"] for c in d["configurations"]
             if {"c_fast", "c_fast1"} <= set(c["median_ns_per_step"])]
     faster = sum(m["c_fast1"] < m["c_fast"] for m in both)
+    paired = all("fcomp_over_c_fast_interval" in c for c in d["configurations"])
     L = ["### The kernel against hand-written C loops", "",
          f"From `python bench/c_loop.py` (bench/results/c_loop.json, {d['date']}, medians of "
          f"{d['reps']} interleaved repetitions of {d['steps']:,} plain-RK4 steps, thread CPU "
-         f"time; gcc {' '.join(d['gcc_flags'][:4])}; a ratio is the median of the "
-         "repetitions' own ratios, with its bootstrap 95 % interval for C fast). *C fast* "
-         "(bench/c_loop/fast.c) is the "
+         f"time; gcc {' '.join(d['gcc_flags'][:4])}"
+         + ("; a ratio is the median of the repetitions' own ratios, with its bootstrap "
+            "95 % interval for C fast" if paired else "; a ratio is one of two medians")
+         + "). *C fast* (bench/c_loop/fast.c) is the "
          "bound: written for speed from the paper's equations for one configuration at a "
          "time, with only the states that configuration moves, the delay line's slots found "
          "once per step and once for both delays, and one finiteness test of the state per "
@@ -462,6 +464,10 @@ def c_loop_section() -> list[str]:
     over = [c["fcomp_over_c_fast"] for c in d["configurations"]]
     runtime = [c["c_runtime_over_c_fast"] for c in d["configurations"]
                if "c_runtime_over_c_fast" in c]
+    # the share of fcomp's distance to C fast that C run-time has too
+    share = [(c["c_runtime_over_c_fast"] - 1.0) / (c["fcomp_over_c_fast"] - 1.0)
+             for c in d["configurations"]
+             if "c_runtime_over_c_fast" in c and c["fcomp_over_c_fast"] > 1.0]
     fastest = [c["min_ns_per_step"]["fcomp"] / c["min_ns_per_step"]["c_fast"]
                for c in d["configurations"]]
     L += ["", f"fcomp's kernel takes {min(over):.2f}-{max(over):.2f}x C fast's time per step, "
@@ -470,8 +476,10 @@ def c_loop_section() -> list[str]:
     if runtime:
         L[-1] += (f" C run-time, loop.c branching on the model choices at run time as fcomp's "
                   f"one kernel does, takes {min(runtime):.2f}-{max(runtime):.2f}x C fast's in "
-                  "the same repetitions: most of the distance is what a loop compiled once "
-                  "for every configuration pays for its branches, in C as well.")
+                  "the same repetitions")
+        L[-1] += (f": {100 * min(share):.0f}-{100 * max(share):.0f} % of fcomp's distance to "
+                  "C fast is there in C too, in a loop of fcomp's structure compiled once for "
+                  "every configuration." if share else ".")
     fixed = [c for c in d["configurations"] if c.get("dispatch")]
     if fixed:
         macros = [k for k in fixed[0]["dispatch"] if k != "all"]

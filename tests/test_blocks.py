@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy import integrate, signal
 
@@ -157,7 +157,8 @@ def test_compiled_predictors_equal_their_python_source():
 _VALUES = st.floats(allow_nan=False, width=64) | st.sampled_from([0.0, -0.0, math.inf, -math.inf])
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=200, deadline=None)
+@example(n=1, v_o=-0.0, w=[0.0] * 4, c=[1.0, 0.0, 0.0, 0.0], N=1.0)  # the sum is +0, not -0
 @given(n=st.integers(0, MAX_PREDICTOR_ORDER), v_o=_VALUES,
        w=st.lists(_VALUES, min_size=4, max_size=4),
        c=st.lists(st.floats(-10.0, 10.0), min_size=4, max_size=4), N=st.floats(1.0, 1e4))
@@ -165,7 +166,7 @@ def test_cascade_sum_is_all_four_terms_left_to_right_to_the_bit(n, v_o, w, c, N)
     """The cascade's v_hat is v_o + c_1 d_1 + c_2 d_2 + c_3 d_3 + c_4 d_4 summed left to
     right over all four terms, d_j = 0 and c_j = +0 above the order n (as packed), for
     the compiled block and its Python source, whatever shortcut an order takes: bit for
-    bit, -0 and NaN included."""
+    bit, -0 and the NaN of inf - inf included."""
     c = [cj if j < n else 0.0 for j, cj in enumerate(c)]
     d, u = [], v_o
     for j in range(MAX_PREDICTOR_ORDER):

@@ -20,8 +20,8 @@
  *    -DFIX_PREDICTOR_ORDER=<n> -DFIX_REFERENCE_FILTER=<0|1> -DFIX_PROJECTION=<0|1>
  *    -DFIX_COMPENSATION=<0|1>; the choices are then constants and their branches fold
  *    away. Only branches go: every floating-point operation stays, including those of a
- *    constant zero (c_2 * 0.0 of a first-order cascade), whose removal could flip the sign
- *    of a zero.
+ *    constant zero, whose removal could flip the sign of a zero (the first-order cascade
+ *    adds its three zero terms as one + 0.0, as cascade_prediction does).
  * The codes with a single supported value (observer g, controller form, reference kind,
  * interpolation, method) are checked once on entry in both builds, not in the loop.
  *
@@ -176,6 +176,9 @@ static inline void rhs(const kparams *p, double t, double t_major, const double 
         v_hat = v;
     } else if (PREDICTOR_CODE == PREDICTOR_NONE) {
         v_hat = v_o;
+    } else if (PREDICTOR_ORDER == 1) { /* the terms above the order add +0, as one 0.0 */
+        d1 = p->predictor_N * (v_o - y[ST_W0]);
+        v_hat = v_o + p->predictor_c1 * d1 + 0.0;
     } else {
         const double N = p->predictor_N;
         if (PREDICTOR_ORDER >= 1)

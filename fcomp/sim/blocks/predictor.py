@@ -72,11 +72,10 @@ def cascade_prediction(v_o: float, w0: float, w1: float, w2: float, w3: float,
     (v_hat, d1, d2, d3, d4) where d_j = D^j v_o is also the rate of filter state j.
 
     The sum is of all four terms, left to right; above the order n, d_j = 0 and c_j = +0
-    (fcomp.sim.packing pads the coefficients with zeros), so each such term adds +0. For
-    order 1 (euler, pade1) that is v_o + c_1 d_1 + 0.0, bit for bit, without the three
-    filters above it on v_hat's path, which the observer and the compensation wait for
-    (bench/kernel_ab.py --same-process: 0.98x the time per plain-RK4 step, 0.94x under
-    rk4_events)."""
+    (:func:`predictor_coefficients` pads the coefficients with zeros), so each such term
+    adds +0. For order 1 (euler, pade1) that is v_o + c_1 d_1 + 0.0, bit for bit, without
+    the three filters above it on v_hat's path, which the observer and the compensation
+    wait for (a faster step: bench/kernel_ab.py --same-process)."""
     if n == 1:
         d1 = filtered_derivative(v_o, w0, N)
         return v_o + c0 * d1 + 0.0, d1, 0.0, 0.0, 0.0
