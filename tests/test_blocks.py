@@ -278,13 +278,16 @@ G_CODES = list(G_FUNCTION.items())
 @pytest.mark.parametrize("k, alpha, mu", [(1.0, 1.0, 2.0), (5.0, 2.5, 1.5), (0.3, 0.4, 0.7)])
 def test_g_prime_is_derivative_of_g(gname, code, k, alpha, mu):
     """The declared slope is the declared value's derivative (central differences), and
-    the compiled g and g' are the declared laws to the bit."""
+    the compiled g and g', apart and from the one dispatch the plain-RK4 kernel calls, are
+    the declared laws to the bit."""
     from fcomp.model.observer_g import G_FUNCTIONS
 
     g = next(g for g in G_FUNCTIONS if g.code == code)
-    for v in (-3.0, -0.7, -0.01, 0.0, 0.02, 0.5, 2.0, 4.0):
-        assert observer.g_value(code, v, k, alpha, mu) == g.value(v, k, alpha, mu)
-        assert observer.g_prime(code, v, k, alpha, mu) == g.slope(v, k, alpha, mu)
+    for v in (-3.0, -0.7, -0.01, -0.0, 0.0, 0.02, 0.5, 2.0, 4.0):
+        want = np.array([g.value(v, k, alpha, mu), g.slope(v, k, alpha, mu)]).tobytes()
+        assert np.array([observer.g_value(code, v, k, alpha, mu),
+                         observer.g_prime(code, v, k, alpha, mu)]).tobytes() == want
+        assert np.array(observer.g_value_and_slope(code, v, k, alpha, mu)).tobytes() == want
         if v == 0.0:  # abs and power (mu < 1) have no derivative there
             continue
         hstep = 1e-6 * max(1.0, abs(v))
@@ -298,6 +301,7 @@ def test_a_g_code_of_no_function_gives_nan():
     code = len(G_CODES) + 7
     assert math.isnan(observer.g_value(code, 0.3, 1.0, 1.0, 2.0))
     assert math.isnan(observer.g_prime(code, 0.3, 1.0, 1.0, 2.0))
+    assert all(math.isnan(x) for x in observer.g_value_and_slope(code, 0.3, 1.0, 1.0, 2.0))
 
 
 @pytest.mark.parametrize("gname, code", G_CODES)

@@ -27,7 +27,7 @@ from fcomp.model.method import METHODS
 from fcomp.sim.blocks.delay import ring_slots, ring_value
 from fcomp.sim.blocks.friction import bristle_exact, coulomb_level, friction_force, has_bristle
 from fcomp.sim.blocks.observer import (compensation_estimate, compensation_sign, estimate,
-                                       observer_rate, projected_z)
+                                       observer_g, projected_z, slope_rate)
 from fcomp.sim.blocks.predictor import predict_velocity
 from fcomp.sim.jit import code_mask, in_mask, njit
 from fcomp.sim.loop import (B_V, B_VMV, B_X, B_XM2, DIVERGED, INTERRUPTED, OK, STOP_MASK,
@@ -59,10 +59,11 @@ def rhs(t, t_major, y, p, x_o, v_o, vm_delayed, xm2_delayed, zb):
     v = y[V]
     v_hat, d1, d2, d3, d4, dj = predict_velocity(p, v, v_o, y[W0], y[W1], y[W2], y[W3], y[WH])
     # friction observer, eqs. (32)-(33), and compensation u = u_c + M a_hat sgn(v_hat)
-    a_hat = estimate(p, y[ZO], v_hat)
+    g_hat, gp_hat = observer_g(p, v_hat)
+    a_hat = estimate(p, y[ZO], g_hat)
     s_hat = compensation_sign(p, v_hat)
     u = u_c + M * compensation_estimate(p, a_hat) * s_hat if p.observer_compensation else u_c
-    dzo = observer_rate(p, v_hat, u, a_hat, s_hat)
+    dzo = slope_rate(p, gp_hat, u, a_hat, s_hat)
     # friction on the mass and the plant, eqs. (1)-(2), (68)-(70)
     F, dzb = friction_force(p, t, v, u, zb)
     dy = (v, (u - F) / M, dzb, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], dzo,

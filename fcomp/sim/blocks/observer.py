@@ -32,6 +32,25 @@ _slope = branch("g_slope", _G_ARGS, {g.code: (g.slope, _G_ARGS) for g in G_FUNCT
                 math.nan)
 
 
+def _value_and_slope(g):
+    """g(v) and g'(v) of the observer function ``g`` as one law of (v, k, alpha, mu)."""
+    value = njit(g.value, inline=True, cache=False)
+    slope = njit(g.slope, inline=True, cache=False)
+
+    def value_and_slope(v, k, alpha, mu):
+        return value(v, k, alpha, mu), slope(v, k, alpha, mu)
+
+    return value_and_slope
+
+
+#: (g(v), g'(v)) of the function ``code`` in one dispatch: the plain-RK4 kernel needs both
+#: at the same v_hat, and one chain keeps a function's libm calls together (for lncosh exp,
+#: log1p and tanh); (NaN, NaN) for a code of no function
+_value_and_slope_of = branch("g_value_and_slope", _G_ARGS,
+                             {g.code: (_value_and_slope(g), _G_ARGS) for g in G_FUNCTIONS},
+                             (math.nan, math.nan))
+
+
 @njit
 def g_value(code: int, v: float, k: float, alpha: float, mu: float) -> float:
     """g(v) [m/s^2] of the observer function ``code``, eq. (33): k ln(cosh(alpha v)),
@@ -44,6 +63,13 @@ def g_prime(code: int, v: float, k: float, alpha: float, mu: float) -> float:
     """g'(v) [1/s] of the observer function ``code``, eq. (32): k alpha tanh(alpha v),
     k mu |v|^(mu-1) sgn(v), k v or k sgn(v) (fcomp.model.observer_g)."""
     return _slope(code, v, k, alpha, mu)
+
+
+@njit
+def g_value_and_slope(code: int, v: float, k: float, alpha: float, mu: float):
+    """(g(v), g'(v)) of the observer function ``code`` from one dispatch: the values of
+    :func:`g_value` and :func:`g_prime`, bit for bit."""
+    return _value_and_slope_of(code, v, k, alpha, mu)
 
 
 def _smooth(eps):
@@ -92,6 +118,14 @@ def sign_band(p) -> float:
 
 
 @njit(inline=True)
+def observer_g(p, v_hat: float):
+    """(g(v_hat), g'(v_hat)) of the run's observer function, eqs. (33) and (32), from one
+    dispatch. ``p`` is the kernel's parameter tuple (fcomp.sim.packing)."""
+    return g_value_and_slope(p.observer_g, v_hat, p.observer_k, p.observer_alpha,
+                             p.observer_mu)
+
+
+@njit(inline=True)
 def raw_estimate(p, z: float, v_hat: float) -> float:
     """a_hat = z - g(v_hat), eq. (33) [m/s^2], before any projection. ``p`` is the kernel's
     parameter tuple (fcomp.sim.packing)."""
@@ -99,9 +133,10 @@ def raw_estimate(p, z: float, v_hat: float) -> float:
 
 
 @njit(inline=True)
-def estimate(p, z: float, v_hat: float) -> float:
-    """a_hat = z - g(v_hat), eq. (33) [m/s^2]; kept in [0, a_max] when the projection is on."""
-    a_hat = raw_estimate(p, z, v_hat)
+def estimate(p, z: float, g_hat: float) -> float:
+    """a_hat = z - g(v_hat), eq. (33) [m/s^2], from g_hat = g(v_hat) (:func:`observer_g`);
+    kept in [0, a_max] when the projection is on."""
+    a_hat = z - g_hat
     if p.projection:
         a_hat = min(max(a_hat, 0.0), p.observer_a_max)
     return a_hat
@@ -112,6 +147,12 @@ def observer_rate(p, v_hat: float, u: float, a_hat: float, s_hat: float) -> floa
     """dz/dt = gamma g'(v_hat) (u/M - a_hat sgn(v_hat)), eq. (32) in the form that gives
     (35); gamma = observer.gamma (1 in the paper)."""
     gp = g_prime(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
+    return slope_rate(p, gp, u, a_hat, s_hat)
+
+
+@njit(inline=True)
+def slope_rate(p, gp: float, u: float, a_hat: float, s_hat: float) -> float:
+    """:func:`observer_rate` from gp = g'(v_hat) (:func:`observer_g`)."""
     return gp * (u / p.plant_M - a_hat * s_hat) * p.observer_gamma
 
 
