@@ -78,9 +78,8 @@ from fcomp.sim.blocks.delay import (H_LEFT, H_MODE, H_RIGHT, H_TIME, H_VALUE, NH
                                     history_at, history_locate, history_value)
 from fcomp.sim.blocks.friction import (bristle_exact, can_stick, has_bristle, held_level,
                                        mode_friction, sgn as sign, static_level)
-from fcomp.sim.blocks.observer import (compensation_estimate, compensation_sign, g_prime,
-                                       g_value, observer_rate, raw_estimate, sign_band,
-                                       sign_is_smooth)
+from fcomp.sim.blocks.observer import (compensation_estimate, compensation_sign, g_value,
+                                       observer_g, sign_band, sign_is_smooth, slope_rate)
 from fcomp.sim.blocks.predictor import (EXACT, NONE as NONE_PREDICTOR, predict_velocity,
                                         predictor_rate)
 from fcomp.sim.blocks.reference import next_edge
@@ -169,7 +168,8 @@ def rhs_modes(t, t_held, y, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc, d, s, q):
     u_c = M * u0
     v = y[V]
     v_hat, d1, d2, d3, d4, dj = predict_velocity(p, v, v_o, y[W0], y[W1], y[W2], y[W3], y[WH])
-    a_raw = raw_estimate(p, y[ZO], v_hat)  # eq. (33)
+    g_hat, gp_hat = observer_g(p, v_hat)  # g and g' of eqs. (33) and (32), one dispatch
+    a_raw = y[ZO] - g_hat  # eq. (33)
     if q == FREE:
         a_bound = a_raw
     elif q == LOWER:
@@ -188,15 +188,14 @@ def rhs_modes(t, t_held, y, p, x_o, v_o, vmd, xmd, dv_o, zb, Fc, d, s, q):
     dv = 0.0 if stuck else (u - F) / M
     if p.delay_steps == 0.0:  # undelayed, v_o is v: its rate is the mass's own
         dv_o = dv
-    z_rate = observer_rate(p, v_hat, u, a_hat, s)  # eq. (32)
+    z_rate = slope_rate(p, gp_hat, u, a_hat, s)  # eq. (32)
     if stuck:  # event functions: each mode holds while its function is >= 0
         e_d = static_level(p, Fc) - abs(u)
     else:
         e_d = d * v if d != 0.0 else -abs(v)
     gp_rate = 0.0
     if q != FREE and p.projection and not p.comp_clip:
-        gp_rate = (g_prime(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
-                   * predictor_rate(p, dv, dv_o, d1, d2, d3, d4, dj))
+        gp_rate = gp_hat * predictor_rate(p, dv, dv_o, d1, d2, d3, d4, dj)
     e_q = event_q(p, q, a_raw, z_rate, gp_rate)
     dz = z_rate if (q == FREE or p.comp_clip) else 0.0  # projected: z slaved on a bound
     dy = (dx, dv, dzb, c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], dz, d1, d2, d3, d4, dj)

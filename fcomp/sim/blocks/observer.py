@@ -43,8 +43,8 @@ def _value_and_slope(g):
     return value_and_slope
 
 
-#: (g(v), g'(v)) of the function ``code`` in one dispatch: the plain-RK4 kernel needs both
-#: at the same v_hat, and one chain keeps a function's libm calls together (for lncosh exp,
+#: (g(v), g'(v)) of the function ``code`` in one dispatch: the kernels' right-hand sides
+#: need both at the same v_hat, and one chain keeps a function's libm calls together (for lncosh exp,
 #: log1p and tanh); (NaN, NaN) for a code of no function
 _value_and_slope_of = branch("g_value_and_slope", _G_ARGS,
                              {g.code: (_value_and_slope(g), _G_ARGS) for g in G_FUNCTIONS},
@@ -126,13 +126,6 @@ def observer_g(p, v_hat: float):
 
 
 @njit(inline=True)
-def raw_estimate(p, z: float, v_hat: float) -> float:
-    """a_hat = z - g(v_hat), eq. (33) [m/s^2], before any projection. ``p`` is the kernel's
-    parameter tuple (fcomp.sim.packing)."""
-    return z - g_value(p.observer_g, v_hat, p.observer_k, p.observer_alpha, p.observer_mu)
-
-
-@njit(inline=True)
 def estimate(p, z: float, g_hat: float) -> float:
     """a_hat = z - g(v_hat), eq. (33) [m/s^2], from g_hat = g(v_hat) (:func:`observer_g`);
     kept in [0, a_max] when the projection is on."""
@@ -152,7 +145,8 @@ def observer_rate(p, v_hat: float, u: float, a_hat: float, s_hat: float) -> floa
 
 @njit(inline=True)
 def slope_rate(p, gp: float, u: float, a_hat: float, s_hat: float) -> float:
-    """:func:`observer_rate` from gp = g'(v_hat) (:func:`observer_g`)."""
+    """:func:`observer_rate` from gp = g'(v_hat) (:func:`observer_g`), as both kernels
+    compute it."""
     return gp * (u / p.plant_M - a_hat * s_hat) * p.observer_gamma
 
 
