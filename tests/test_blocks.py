@@ -301,7 +301,8 @@ def test_a_g_code_of_no_function_gives_nan():
     code = len(G_CODES) + 7
     assert math.isnan(observer.g_value(code, 0.3, 1.0, 1.0, 2.0))
     assert math.isnan(observer.g_prime(code, 0.3, 1.0, 1.0, 2.0))
-    assert all(math.isnan(x) for x in observer.g_value_and_slope(code, 0.3, 1.0, 1.0, 2.0))
+    both = observer.g_value_and_slope(code, 0.3, 1.0, 1.0, 2.0)
+    assert len(both) == 2 and all(math.isnan(x) for x in both)
 
 
 @pytest.mark.parametrize("gname, code", G_CODES)

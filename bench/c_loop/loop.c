@@ -200,7 +200,7 @@ static inline void rhs(const kparams *p, double t, double t_major, const double 
         a_hat = py_min(py_max(a_hat, 0.0), p->observer_a_max);
     double s_hat = sgn(v_hat);
     double u = COMPENSATION ? u_c + M * a_hat * s_hat : u_c;
-    /* dz/dt = g'(v_hat) (u/M - a_hat sgn(v_hat)), eq. (32) (observer_rate) */
+    /* dz/dt = g'(v_hat) (u/M - a_hat sgn(v_hat)), eq. (32) (slope_rate) */
     double dzo = g_prime_lncosh(p, v_hat) * (u / M - a_hat * s_hat);
 
     /* friction on the mass (friction_force): LuGre, eqs. (68)-(70), or Coulomb, eq. (2) */

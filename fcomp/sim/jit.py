@@ -324,8 +324,9 @@ def in_mask(mask: int, code: int) -> bool:
 def branch(name: str, args: str, cases: dict[int, tuple[object, str]], otherwise):
     """A compiled ``name(code, <args>)`` that returns ``law(<its arguments>)`` of the case
     ``code: (law, "its arguments")`` it is given, and for any other code
-    ``otherwise(code, <args>)``, or ``otherwise`` itself if it is a number (NaN, say, so
-    that a code of no declaration makes its run diverge): the ``if code == ...`` chain one
+    ``otherwise(code, <args>)``, or ``otherwise`` itself if it is a constant (NaN, or a
+    tuple of NaNs, say, so that a code of no declaration makes its run diverge): the
+    ``if code == ...`` chain one
     would write by hand, one test per
     declaration (a friction model, fcomp.sim.blocks.friction; an observer function g,
     fcomp.sim.blocks.observer), written out here (its text is the function's ``source``)

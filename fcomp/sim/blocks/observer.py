@@ -44,8 +44,8 @@ def _value_and_slope(g):
 
 
 #: (g(v), g'(v)) of the function ``code`` in one dispatch: the kernels' right-hand sides
-#: need both at the same v_hat, and one chain keeps a function's libm calls together (for lncosh exp,
-#: log1p and tanh); (NaN, NaN) for a code of no function
+#: need both at the same v_hat, and one chain keeps a function's libm calls together (for
+#: lncosh exp, log1p and tanh); (NaN, NaN) for a code of no function
 _value_and_slope_of = branch("g_value_and_slope", _G_ARGS,
                              {g.code: (_value_and_slope(g), _G_ARGS) for g in G_FUNCTIONS},
                              (math.nan, math.nan))
