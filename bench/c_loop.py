@@ -272,14 +272,18 @@ def same_end(a: tuple, b: tuple) -> bool:
     return a[:2] == b[:2] and (a[2] == b[2] or (math.isnan(a[2]) and math.isnan(b[2])))
 
 
+def fresh_kernel():
+    """A private copy of fcomp's plain-RK4 kernel, compiled on first call with fcomp's
+    options (fcomp.sim.jit.njit) but outside numba's cache: the same source through the
+    same compiler, whose code numba can inspect and which no other process shares."""
+    return numba.njit(cache=False, fastmath=False, error_model="numpy", nogil=True)(
+        kernel.simulate_kernel.py_func)
+
+
 def numba_code(kp, y0) -> tuple[str, str]:
     """numba's assembly and LLVM IR of the kernel. numba cannot inspect code loaded from
-    its cache, so this compiles a private copy with fcomp's options but no cache (some
-    seconds of CPU); it is the same source through the same compiler."""
-    import numba
-
-    fresh = numba.njit(cache=False, fastmath=False, error_model="numpy")(
-        kernel.simulate_kernel.py_func)
+    its cache, so this compiles :func:`fresh_kernel` (some seconds of CPU)."""
+    fresh = fresh_kernel()
     fresh(kp, y0, new_log(log_rows(kp)), NO_STOP)
     sig = fresh.signatures[0]
     return fresh.inspect_asm(sig), fresh.inspect_llvm(sig)

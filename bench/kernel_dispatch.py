@@ -32,37 +32,22 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from c_loop import CONFIGS, NO_STOP, compare  # noqa: E402  (bench/ is on sys.path)
+from c_loop import CONFIGS, NO_STOP, compare, fresh_kernel  # noqa: E402  (bench/ on sys.path)
 from kernel_ab import median_interval  # noqa: E402
 from fcomp.model.params import make_params  # noqa: E402
-from fcomp.sim import kernel  # noqa: E402
 from fcomp.sim.packing import initial_state, log_rows, pack  # noqa: E402
 from fcomp.sim.simulate import new_log  # noqa: E402
-from fcomp.sim.specialise import MODEL_CHOICES  # noqa: E402
+from fcomp.sim.specialise import MODEL_CHOICES, signature  # noqa: E402
 
 OUT = ROOT / "bench" / "results" / "kernel_dispatch.json"
 
 
-def literal_signature(args: tuple, fixed: tuple[str, ...]) -> tuple:
-    """The kernel's argument types for ``args``, the members ``fixed`` of its parameter
-    tuple as literal types of their values (fcomp.sim.specialise.signature fixes all)."""
-    from numba import typeof, types
-    from numba.core.typing.typeof import Purpose
-
-    kp = args[0]
-    members = [types.literal(getattr(kp, name)) if name in fixed else t
-               for name, t in zip(type(kp)._fields, typeof(kp, Purpose.argument).types)]
-    return (types.NamedTuple(members, type(kp)),
-            *(typeof(a, Purpose.argument) for a in args[1:]))
-
-
 def fresh_build(args: tuple, fixed: tuple[str, ...]):
-    """(entry point, compile seconds) of the kernel compiled for ``fixed`` literal members,
-    outside numba's cache, with fcomp's compile options (fcomp.sim.jit.njit)."""
-    fn = numba.njit(cache=False, fastmath=False, error_model="numpy", nogil=True)(
-        kernel.simulate_kernel.py_func)
+    """(entry point, compile seconds) of the kernel compiled for ``fixed`` literal members
+    (fcomp.sim.specialise.signature), outside numba's cache (c_loop.fresh_kernel)."""
+    fn = fresh_kernel()
     t0 = time.perf_counter()
-    run = fn.compile(literal_signature(args, fixed))
+    run = fn.compile(signature(args, fixed))
     return run, time.perf_counter() - t0
 
 

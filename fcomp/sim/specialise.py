@@ -43,14 +43,15 @@ def wanted(specialise: bool | None) -> bool:
     return os.environ.get(ENV) == "1" if specialise is None else bool(specialise)
 
 
-def signature(args: tuple) -> tuple:
+def signature(args: tuple, fixed: tuple[str, ...] = MODEL_CHOICES) -> tuple:
     """The numba argument types of a kernel call ``args`` = (parameter tuple, y0, log,
-    stop flag), the parameter tuple's model choices as literal types of their values."""
+    stop flag), the parameter tuple's model choices (or the members ``fixed``) as literal
+    types of their values."""
     from numba import typeof, types  # (this module's names are read without numba)
     from numba.core.typing.typeof import Purpose
 
     kp = args[0]
-    members = [types.literal(getattr(kp, name)) if name in MODEL_CHOICES else t
+    members = [types.literal(getattr(kp, name)) if name in fixed else t
                for name, t in zip(type(kp)._fields, typeof(kp, Purpose.argument).types)]
     return (types.NamedTuple(members, type(kp)),
             *(typeof(a, Purpose.argument) for a in args[1:]))
